@@ -98,9 +98,19 @@ typedef struct {
     int mirror;           /* 1: mirror left/right (live preview); 0 (default) for exports */
     int use_orientations; /* 1 (default): twist from sensor orientations where present */
     const rf_calibration *calibration; /* non-NULL: the reflecta-2015 path */
+    /* Kinect takes: non-NULL to use these rest joints (export frame, as
+     * rf_solve_rest gives them, with rest_scale) instead of estimating the
+     * rest pose from the take (the live solve holds one across windows). */
+    const rf_vec3 *rest;
+    float rest_scale;
+    /* Non-NULL: each bone's sensor twist offset (rf_motion.twist_offset of
+     * an earlier solve of the same performer) instead of calibrating it on
+     * this take, so that a short window keeps a long take's calibration. */
+    const float *twist_offset;
 } rf_solve_options;
 
-/* Defaults: not mirrored, orientations used, no calibration. */
+/* Defaults: not mirrored, orientations used, no calibration, rest pose
+ * estimated. */
 void rf_solve_options_init(rf_solve_options *opt);
 
 /* Kinect camera space to the export frame (skeleton.h), for positions and
@@ -121,6 +131,9 @@ typedef struct {
     rf_vec3 rest[RF_KJ_COUNT]; /* Kinect takes: the performer's rest joints */
     float scale;               /* performer / default performer */
     size_t filled;             /* bone samples held or interpolated */
+    /* Per bone: the angle the sensor's orientation is turned about the bone
+     * against the rig (calibrated on the take, or the one given), radians. */
+    float twist_offset[RF_MAX_JOINTS];
 } rf_motion;
 
 /*

@@ -554,6 +554,7 @@ typedef struct {
     uint32_t below[RF_KJ_COUNT]; /* Kinect joints below each joint */
     float *curl;                 /* n * 10 */
     rf_vec3 *root;               /* n root joint positions (filled) */
+    float *twist_offset;         /* bc (the motion's) */
 } solver;
 
 #define AT(sv, f, b) ((f) * (sv)->bc + (size_t)(b))
@@ -890,6 +891,9 @@ static size_t solve_swing(solver *sv, int b, int tail, rf_vec3 rest, int level)
             }
         }
         phi0 = both >= 3 ? (float)atan2(by, bx) : any ? (float)atan2(ay, ax) : 0.0f;
+        if (sv->opt->twist_offset)
+            phi0 = sv->opt->twist_offset[b];
+        sv->twist_offset[b] = phi0;
     }
     /*
      * The twist per sample: the sensor's, else the neighbours' blended by
@@ -1105,8 +1109,12 @@ int rf_solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const c
     if (kinect) {
         if ((err = rf_rig_init(&m.rig, rig_name ? rig_name : "kinect")) < 0)
             goto done;
-        if ((err = rest_from_samples(m.rest, &m.scale, &s)) < 0)
+        if (opt->rest) {
+            memcpy(m.rest, opt->rest, sizeof m.rest);
+            m.scale = opt->rest_scale > 0.0f ? opt->rest_scale : 1.0f;
+        } else if ((err = rest_from_samples(m.rest, &m.scale, &s)) < 0) {
             goto done;
+        }
         rf_rig_fit(&m.rig, m.rest, m.scale);
         for (int k = 0; k < RF_KJ_COUNT; k++)
             sv.restj[k] = m.rest[k];
@@ -1134,6 +1142,7 @@ int rf_solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const c
     sv.opt = opt;
     sv.local = m.local;
     sv.flags = m.flags;
+    sv.twist_offset = m.twist_offset;
     rf_rig_rest_positions(&m.rig, sv.resto);
     for (size_t b = 0; b < bc; b++) {
         int p = m.rig.bones[b].parent;

@@ -1,0 +1,66 @@
+/*
+ * solve_live.h - the bone solve (solve.h) one frame at a time, for live
+ * output (VMC, a viewer).
+ *
+ * rf_solve_body needs a whole take: it estimates the performer's rest
+ * pose over every sample and holds or interpolates untracked bones
+ * between good samples on both sides. Live, only the past is known, so a
+ * live solver keeps
+ *   - a history of the body's first samples (up to 5 s), from which the
+ *     rest pose and the sensor's twist offsets are estimated as solve.h
+ *     describes; they are re-estimated at 1, 2, 4, ... samples and then
+ *     held, so bone lengths settle within the first seconds and stay fixed
+ *     afterwards, and
+ *   - a window of the last samples (0.5 s), solved with that rest pose on
+ *     every new frame; the newest sample's pose is the output. The solve's
+ *     holds then only look back (an untracked bone keeps its last good
+ *     rotation, flagged RF_JOINT_FILLED), and its twist and spin guards
+ *     see half a second of context.
+ * A face tracker's head pose (a frame's face with has_head) gives the Head
+ * joint its orientation (rf_face_head_apply), so the head turns with it.
+ * A new body (another tracking id) starts over; a time step back or a gap
+ * of more than 1 s starts the window over. Kinect takes only.
+ */
+#ifndef REFLECTA_SOLVE_LIVE_H
+#define REFLECTA_SOLVE_LIVE_H
+
+#include <stdint.h>
+
+#include "reflecta/skeleton.h"
+#include "reflecta/solve.h"
+#include "reflecta/take.h"
+
+typedef struct rf_live_solver rf_live_solver;
+
+/*
+ * A live solver onto rig rig_name ("kinect", "mecanim", "mixamo") for
+ * frames of a take with meta (a Kinect take). opt may be NULL (defaults;
+ * opt->rest is ignored, the solver estimates its own). RF_EINVAL for a
+ * custom take or an unknown rig, RF_ENOMEM.
+ */
+int rf_live_solver_create(rf_live_solver **out, const rf_take_meta *meta, const char *rig_name,
+                          const rf_solve_options *opt);
+
+/*
+ * Feeds one frame and solves body body_id in it (or, with body_id 0, the
+ * first tracked body). On success *pose is the newest sample's pose on
+ * rf_live_solver_rig's rig and the return is 1; 0 when the frame carries no
+ * such body (pose untouched); a negative RF_E* code on failure.
+ */
+int rf_live_solver_update(rf_live_solver *ls, const rf_frame *frame, uint64_t body_id,
+                          rf_pose *pose);
+
+/* The rig refitted to the current rest pose (valid after an update
+ * returned 1), and the performer's scale against the default performer. */
+const rf_rig *rf_live_solver_rig(const rf_live_solver *ls);
+float rf_live_solver_scale(const rf_live_solver *ls);
+/* The rest joints in use (export frame, SpineBase at the origin). */
+const rf_vec3 *rf_live_solver_rest(const rf_live_solver *ls);
+/* The tracking id being solved, 0 before the first body. */
+uint64_t rf_live_solver_body(const rf_live_solver *ls);
+
+/* Forgets everything (the next frame starts a new performer). */
+void rf_live_solver_reset(rf_live_solver *ls);
+void rf_live_solver_free(rf_live_solver *ls);
+
+#endif

@@ -1,0 +1,230 @@
+/*
+ * test_solve_live.c - the live solve (solve_live.h) against the captured
+ * joints and against the whole-take solve: a real capture fed frame by
+ * frame, FK of every live pose compared with the tracked joints; the same
+ * without orientations (a position-only source); a new body, a time step
+ * back and frames without a body; bad arguments.
+ */
+#include "test.h"
+
+#include "reflecta/solve.h"
+#include "reflecta/solve_live.h"
+
+#define WARMUP 8 /* samples before the error is counted */
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+typedef struct {
+    double mean, p95;
+    size_t n;
+} fk_err;
+
+/* Error of FK(pose) against frame f's tracked joints of the body (export
+ * frame), appended to errs. */
+static size_t pose_errors(const rf_rig *rig, const rf_pose *pose, const rf_body *body, double *errs)
+{
+    rf_vec3 world[RF_MAX_JOINTS];
+    rf_rig_fk(rig, pose, world, NULL);
+    size_t n = 0;
+    for (size_t b = 0; b < rig->count; b++) {
+        int k = rig->bones[b].joint;
+        if (k < 0 || rig->bones[b].end_site || body->joints[k].state != RF_TRACK_TRACKED)
+            continue;
+        rf_vec3 want = rf_solve_map_position(body->joints[k].pos, 0);
+        errs[n++] = (double)rf_vec3_distance(world[b], want);
+    }
+    return n;
+}
+
+static fk_err summarize(double *errs, size_t n)
+{
+    fk_err e = {0, 0, n};
+    if (!n)
+        return e;
+    for (size_t i = 0; i < n; i++)
+        e.mean += errs[i];
+    e.mean /= (double)n;
+    qsort(errs, n, sizeof *errs, cmp_double);
+    e.p95 = errs[(size_t)(0.95 * (double)(n - 1))];
+    return e;
+}
+
+/* Live and whole-take FK errors of a take's first body on a rig. */
+static void live_vs_offline(const rf_take *take, const char *rig, fk_err *live, fk_err *offline,
+                            size_t *twisted, double *angle)
+{
+    double asum = 0.0;
+    size_t an = 0;
+    uint64_t id = 0;
+    rf_take_body_ids(take, &id, 1);
+    double *le = malloc(take->count * RF_KJ_COUNT * sizeof *le);
+    double *oe = malloc(take->count * RF_KJ_COUNT * sizeof *oe);
+    size_t ln = 0, on = 0, sample = 0;
+    rf_live_solver *ls = NULL;
+    rf_motion m;
+    *twisted = 0;
+    CHECK(rf_live_solver_create(&ls, &take->meta, rig, NULL) == 0);
+    CHECK(rf_solve_body(&m, take, id, rig, NULL) == 0);
+    for (size_t f = 0; ls && le && oe && f < take->count; f++) {
+        rf_pose pose;
+        const rf_frame *fr = &take->frames[f];
+        int rc = rf_live_solver_update(ls, fr, id, &pose);
+        CHECK(rc >= 0);
+        if (rc != 1)
+            continue;
+        const rf_body *body = NULL;
+        for (uint32_t b = 0; b < fr->body_count; b++)
+            if (fr->bodies[b].id == id)
+                body = &fr->bodies[b];
+        CHECK(body != NULL);
+        if (!body)
+            continue;
+        if (sample >= WARMUP) {
+            ln += pose_errors(rf_live_solver_rig(ls), &pose, body, le + ln);
+            rf_pose op;
+            rf_motion_pose(&m, sample, &op);
+            on += pose_errors(&m.rig, &op, body, oe + on);
+            for (size_t b = 0; b < m.rig.count; b++) {
+                if (m.rig.bones[b].end_site || m.rig.bones[b].finger)
+                    continue;
+                asum += (double)rf_quat_angle_between(pose.local[b], op.local[b]);
+                an++;
+            }
+        }
+        for (size_t b = 1; b < rf_live_solver_rig(ls)->count; b++)
+            if (fabsf(pose.local[b].w) < 0.995f)
+                (*twisted)++;
+        sample++;
+    }
+    CHECK(sample == m.count);
+    *live = summarize(le, ln);
+    *offline = summarize(oe, on);
+    *angle = an ? asum / (double)an : 0.0;
+    rf_motion_dispose(&m);
+    rf_live_solver_free(ls);
+    free(le);
+    free(oe);
+}
+
+static int read_take(rf_take *take, const char *name)
+{
+    char path[512];
+    test_data_path(path, sizeof path, name);
+    int err = rf_take_read_file(take, path, RF_FMT_UNKNOWN);
+    char msg[512];
+    if (err < 0)
+        fprintf(stderr, "%s: %s\n", path, rf_error_format(msg, sizeof msg));
+    return err;
+}
+
+/* A real capture, frame by frame: FK reproduces the tracked joints about as
+ * well as the whole-take solve does, with and without orientations. */
+static void capture(const char *name)
+{
+    rf_take take;
+    REQUIRE(read_take(&take, name) == 0);
+    static const char *const rigs[] = {"kinect", "mecanim", "mixamo"};
+    printf("  %s, %zu frames\n", name, take.count);
+    for (int pass = 0; pass < 2; pass++) {
+        if (pass == 1) /* a position-only source */
+            for (size_t f = 0; f < take.count; f++)
+                for (uint32_t b = 0; b < take.frames[f].body_count; b++)
+                    for (size_t k = 0; k < RF_KJ_COUNT; k++)
+                        take.frames[f].bodies[b].joints[k].flags &= (uint8_t)~RF_JOINT_HAS_ROT;
+        for (size_t r = 0; r < 3; r++) {
+            fk_err live, off;
+            size_t twisted;
+            double angle;
+            live_vs_offline(&take, rigs[r], &live, &off, &twisted, &angle);
+            printf("  %s%s: live mean %.1f mm p95 %.1f mm, whole take mean %.1f mm p95 %.1f mm"
+                   " (%zu joints), %zu turned bones, %.2f deg from the whole take's\n",
+                   rigs[r], pass ? " (positions only)" : "", live.mean * 1e3, live.p95 * 1e3,
+                   off.mean * 1e3, off.p95 * 1e3, live.n, twisted, angle * 180.0 / RF_PI);
+            CHECK(angle * 180.0 / RF_PI < 5.0);
+            CHECK(live.n > 1000);
+            CHECK(live.mean < 0.02);
+            CHECK(live.p95 < 0.05);
+            CHECK(live.mean < off.mean * 1.5 + 0.002);
+            CHECK(twisted > take.count * 5);
+        }
+    }
+    rf_take_dispose(&take);
+}
+
+static void test_capture(void)
+{
+    capture("Ges01_wavehand.csv"); /* KinectReader: positions only */
+    capture("ntu_pose.skeleton");  /* NTU: with orientations */
+}
+
+/* Another body starts over; so do a step back in time and a long gap;
+ * frames without the body give 0 and leave the pose alone. */
+static void test_restarts(void)
+{
+    rf_take take;
+    REQUIRE(read_take(&take, "Ges01_wavehand.csv") == 0);
+    REQUIRE(take.count > 40);
+    rf_live_solver *ls;
+    REQUIRE(rf_live_solver_create(&ls, &take.meta, "mecanim", NULL) == 0);
+    rf_pose pose;
+    uint64_t id = take.frames[0].bodies[0].id;
+    for (size_t f = 0; f < 40; f++)
+        CHECK(rf_live_solver_update(ls, &take.frames[f], 0, &pose) == 1);
+    CHECK(rf_live_solver_body(ls) == id);
+    float scale = rf_live_solver_scale(ls);
+    CHECK(scale > 0.5f && scale < 2.0f);
+
+    /* No body: 0, pose untouched. */
+    rf_frame empty;
+    REQUIRE(rf_frame_init(&empty, RF_KJ_COUNT) == 0);
+    empty.flags = RF_FRAME_BODY;
+    pose.root = rf_vec3_make(9, 9, 9);
+    CHECK(rf_live_solver_update(ls, &empty, 0, &pose) == 0);
+    CHECK(pose.root.x == 9.0f);
+    /* A body id not in the frame: 0. */
+    CHECK(rf_live_solver_update(ls, &take.frames[40], id + 1, &pose) == 0);
+
+    /* Another performer: the solver follows the new id. */
+    rf_frame other;
+    REQUIRE(rf_frame_init(&other, RF_KJ_COUNT) == 0);
+    rf_frame_copy(&other, &take.frames[41]);
+    other.bodies[0].id = id + 7;
+    CHECK(rf_live_solver_update(ls, &other, 0, &pose) == 1);
+    CHECK(rf_live_solver_body(ls) == id + 7);
+    /* A step back in time and a gap still solve. */
+    CHECK(rf_live_solver_update(ls, &take.frames[2], 0, &pose) == 1);
+    other.t_us = take.frames[2].t_us + 5000000;
+    CHECK(rf_live_solver_update(ls, &other, 0, &pose) == 1);
+    for (size_t b = 0; b < rf_live_solver_rig(ls)->count; b++)
+        CHECK(fabsf(rf_quat_length(pose.local[b]) - 1.0f) < 1e-3f);
+    rf_live_solver_reset(ls);
+    CHECK(rf_live_solver_body(ls) == 0);
+    rf_frame_dispose(&other);
+    rf_frame_dispose(&empty);
+    rf_live_solver_free(ls);
+    rf_take_dispose(&take);
+}
+
+static void test_bad_arguments(void)
+{
+    rf_take_meta meta;
+    rf_take_meta_init_kinect(&meta);
+    rf_live_solver *ls = NULL;
+    CHECK(rf_live_solver_create(&ls, &meta, "no-such-rig", NULL) == RF_EINVAL);
+    CHECK(rf_live_solver_create(&ls, &meta, "custom", NULL) == RF_EINVAL);
+    meta.joint_set = RF_JOINTS_CUSTOM;
+    CHECK(rf_live_solver_create(&ls, &meta, "mecanim", NULL) == RF_EINVAL);
+    CHECK(ls == NULL);
+}
+
+int main(void)
+{
+    RUN(test_capture);
+    RUN(test_restarts);
+    RUN(test_bad_arguments);
+    return TEST_EXIT();
+}
