@@ -6,6 +6,10 @@
 #  2. A VMC sender written with liblo (live_tool vmc-send) feeds `vmc:PORT`;
 #     the recorded take matches what was sent (local poses recovered from
 #     the take's absolute joints, blend values).
+#  3. A real position-only capture replayed through `serve --vmc-out` into
+#     `record --source vmc:`: FK of the bones that went over the wire
+#     reproduces the captured joints (the live bone solve), and the avatar
+#     stands on the floor.
 set -uo pipefail
 source "$(dirname "$0")/live_lib.sh"
 d="$live_dir"
@@ -36,11 +40,13 @@ lines = [l.rstrip("\n") for l in open(sys.argv[1]) if l.strip()]
 sent = int(sys.argv[2])
 types = {"/VMC/Ext/OK": "iiii", "/VMC/Ext/T": "f", "/VMC/Ext/Root/Pos": "sfffffff",
          "/VMC/Ext/Bone/Pos": "sfffffff", "/VMC/Ext/Blend/Val": "sf", "/VMC/Ext/Blend/Apply": ""}
-mapped = {"Hips", "Spine", "Chest", "Neck", "Head", "LeftShoulder", "RightShoulder",
-          "LeftUpperArm", "RightUpperArm", "LeftLowerArm", "RightLowerArm", "LeftHand",
-          "RightHand", "LeftThumbDistal", "RightThumbDistal", "LeftMiddleDistal",
-          "RightMiddleDistal", "LeftUpperLeg", "RightUpperLeg", "LeftLowerLeg", "RightLowerLeg",
-          "LeftFoot", "RightFoot"}
+side = ["Shoulder", "UpperArm", "LowerArm", "Hand", "UpperLeg", "LowerLeg", "Foot", "Toes"]
+side += [f + p for f in ("Thumb", "Index", "Middle", "Ring", "Little")
+         for p in ("Proximal", "Intermediate", "Distal")]
+# Every bone of the Mecanim rig: all HumanBodyBones but the eyes, the jaw
+# and UpperChest.
+mapped = {"Hips", "Spine", "Chest", "Neck", "Head"} | {s + b for s in ("Left", "Right")
+                                                       for b in side}
 errors = []
 groups = []  # consecutive messages sharing one bundle time tag
 for l in lines:
@@ -165,5 +171,66 @@ for e in errors[:10]:
 sys.exit(1 if errors else 0)
 EOF
 check $? "VMC in: the recorded take matches what the liblo sender sent"
+
+# ---- 3. A capture -> serve --vmc-out -> record --source vmc: ----
+ges="$RF_TEST_DATA/Ges01_wavehand.csv"
+port=$(live_port)
+"$RF_BIN" record --source "vmc:127.0.0.1:$port" -o "$d/loop.mocap" --idle-stop 1.5 --timeout 40 \
+    </dev/null 2>"$d/loopin.log" &
+rec=$!
+live_pids+=("$rec")
+wait_for "$d/loopin.log" "source vmc:" 10
+"$RF_BIN" serve --source "replay:$ges" --exit-at-end --listen none --filter none \
+    --vmc-out "127.0.0.1:$port" --no-keys </dev/null 2>"$d/loopout.log"
+check $? "serve replays the capture to VMC"
+wait_pid "$rec" 20
+check $? "record --source vmc: exits cleanly"
+take_json "$d/loop.mocap" "$d/loop.json"
+take_json "$ges" "$d/ges.json"
+python3 - "$d/loop.json" "$d/ges.json" <<'EOF'
+import json, math, sys
+got, ref = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+# The Kinect joint at each HumanBodyBones bone's origin.
+at = {"Hips": "SpineBase", "Chest": "SpineMid", "Neck": "SpineShoulder", "Head": "Neck"}
+for s in ("Left", "Right"):
+    for b, j in (("UpperArm", "Shoulder"), ("LowerArm", "Elbow"), ("Hand", "Wrist"),
+                 ("UpperLeg", "Hip"), ("LowerLeg", "Knee"), ("Foot", "Ankle"), ("Toes", "Foot")):
+        at[s + b] = j + s
+gn = [j["name"] for j in got["meta"]["joints"]]
+rn = [j["name"] for j in ref["meta"]["joints"]]
+gf = [f for f in got["frames"] if f.get("bodies")]
+rf = [f for f in ref["frames"] if f.get("bodies")]
+errors = []
+print("vmc loop: %d frames captured, %d received" % (len(rf), len(gf)))
+if len(gf) != len(rf):
+    errors.append("%d frames received, %d replayed" % (len(gf), len(rf)))
+# The receiver's frame is the capture's, up to where the hips were placed:
+# one translation for the whole take.
+pairs = []
+for g, r in zip(gf, rf):
+    gj, rj = g["bodies"][0]["joints"], r["bodies"][0]["joints"]
+    for bone, joint in at.items():
+        a, b = rj[rn.index(joint)], gj[gn.index(bone)]
+        if a["state"] == "Tracked":
+            pairs.append((a["pos"], b["pos"]))
+shift = [sum(b[i] - a[i] for a, b in pairs) / len(pairs) for i in range(3)]
+err = sorted(math.dist([a[i] + shift[i] for i in range(3)], b) for a, b in pairs)
+mean, p95 = sum(err) / len(err), err[int(0.95 * (len(err) - 1))]
+print("FK of the received bones against %d tracked joints: mean %.1f mm, p95 %.1f mm"
+      % (len(err), mean * 1e3, p95 * 1e3))
+if mean > 0.02 or p95 > 0.05:
+    errors.append("the received pose does not reproduce the capture")
+# Feet on the floor: the lowest toe over the take within 10 cm of y = 0.
+toes = [min(f["bodies"][0]["joints"][gn.index(t)]["pos"][1] for t in ("LeftToes", "RightToes"))
+        for f in gf]
+hips = max(f["bodies"][0]["joints"][gn.index("Hips")]["pos"][1] for f in gf)
+print("lowest toe %.3f m, highest hips %.3f m" % (min(toes), hips))
+if abs(min(toes)) > 0.10:
+    errors.append("the avatar does not stand on the floor")
+for e in errors:
+    print("  " + e)
+sys.exit(1 if errors else 0)
+EOF
+check $? "VMC out from a position-only capture: FK reproduces the captured joints"
 
 live_finish

@@ -6,6 +6,17 @@
  * /VMC/Ext/Bone/Pos for every mapped bone (a local pose in Unity's
  * left-handed frame), /VMC/Ext/Blend/Val for each blend shape, then
  * /VMC/Ext/Blend/Apply.
+ *
+ * Bones come from the live bone solve (solve_live.h) of the frame's first
+ * tracked Kinect body onto the Mecanim rig, so position-only sources
+ * (KinectReader CSV, KinectV2-OSC) drive every bone too. Every rig bone is
+ * a HumanBodyBones bone (51: no eyes, jaw or UpperChest); its rotation is
+ * local and relative to the T-pose, as a normalized humanoid (VRM) takes
+ * it, and its position is the performer's rest offset. Hips carries the
+ * performer's place: the first sample's spot at the rest pose's hip
+ * height, so the avatar starts on the origin with its feet on the floor.
+ * The root stays at the origin. Kinect 17 face units go out as ARKit
+ * names, other face sets under their own names.
  */
 #ifndef REFLECTA_VMC_OUT_H
 #define REFLECTA_VMC_OUT_H
@@ -26,31 +37,23 @@ int rf_human_bone_parent(int bone);
 rf_vec3 rf_unity_vec3(rf_vec3 v);
 rf_quat rf_unity_quat(rf_quat q);
 
-/* One bone of a local pose. */
-typedef struct {
-    int bone;    /* HumanBodyBones */
-    rf_vec3 pos; /* local position, Unity frame, metres */
-    rf_quat rot; /* local rotation, Unity frame */
-} rf_vmc_bone;
-
-/*
- * The bone solve used by VMC output until the rig module's lands: local
- * Mecanim rotations from a Kinect v2 body's absolute orientations along the
- * Kinect hierarchy, with the 2015 original's Kinect to Mecanim map
- * (mirrored) and calibration (REFERENCE.md 1.3). head_rot (may be NULL)
- * stands in for the Head joint, which has no orientation of its own.
- * Writes at most cap bones; returns the count. Hips carries the absolute
- * pose (the root keeps its absolute rotation).
- */
-size_t rf_vmc_solve_kinect(rf_vmc_bone *out, size_t cap, const rf_body *body,
-                           const rf_quat *head_rot);
+/* The rig's export frame (skeleton.h: right-handed, +Y up, facing +Z, the
+ * left side towards +X) to Unity's (left-handed, +Y up, facing +Z, the
+ * left side towards -X): a reflection of x, (-x, y, z) and (x, -y, -z, w).
+ * Left stays left. */
+rf_vec3 rf_vmc_from_rig_vec3(rf_vec3 v);
+rf_quat rf_vmc_from_rig_quat(rf_quat q);
 
 typedef struct rf_vmc_out rf_vmc_out;
 
 /* Opens a sender to "HOST:PORT" (39539 is the receivers' default). */
 int rf_vmc_out_open(rf_vmc_out **out, const char *host_port);
-/* Sends frame as one bundle; frames without a body send no bones. 0 or
- * RF_EIO (the datagram was refused; the sender stays usable). */
+/* 1: the avatar mirrors the performer (their left drives its right, face
+ * shapes too); 0 (the default): it moves as they do. */
+void rf_vmc_out_set_mirror(rf_vmc_out *v, int mirror);
+/* Sends frame as one bundle; frames without a body send no bones. 0, or
+ * RF_EIO (the datagram was refused; the sender stays usable), or the bone
+ * solve's error (reported once; the bundle went out without bones). */
 int rf_vmc_out_send(rf_vmc_out *v, const rf_frame *frame, const rf_take_meta *meta);
 /* Bundles sent so far. */
 unsigned long long rf_vmc_out_count(const rf_vmc_out *v);

@@ -1,7 +1,9 @@
 /*
- * vmc_out.c - VMC protocol output with liblo, the HumanBodyBones names,
- * and the interim Kinect to Mecanim bone solve (rf_vmc_solve_kinect).
+ * vmc_out.c - VMC protocol output with liblo: the live bone solve onto the
+ * Mecanim rig (solve_live.h), its poses in Unity's frame, the blend
+ * shapes; and the HumanBodyBones names.
  */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -11,6 +13,7 @@
 #include "reflecta/error.h"
 #include "reflecta/kinect.h"
 #include "reflecta/skeleton.h"
+#include "reflecta/solve_live.h"
 #include "reflecta/vmc_out.h"
 
 /* ---- HumanBodyBones ---- */
@@ -50,131 +53,6 @@ rf_vec3 rf_unity_vec3(rf_vec3 v)
 rf_quat rf_unity_quat(rf_quat q)
 {
     return rf_quat_make(-q.x, -q.y, q.z, q.w);
-}
-
-/* ---- the interim bone solve ---- */
-
-/* The 2015 original's map: Kinect joint (a bone's end) to the Mecanim bone,
- * left and right swapped so the avatar mirrors the performer. */
-static const int kinect_to_bone[RF_KJ_COUNT] = {
-    0,  /* SpineBase > Hips */
-    7,  /* SpineMid > Spine */
-    9,  /* Neck > Neck */
-    10, /* Head > Head */
-    12, /* ShoulderLeft > RightShoulder */
-    14, /* ElbowLeft > RightUpperArm */
-    16, /* WristLeft > RightLowerArm */
-    18, /* HandLeft > RightHand */
-    11, /* ShoulderRight > LeftShoulder */
-    13, /* ElbowRight > LeftUpperArm */
-    15, /* WristRight > LeftLowerArm */
-    17, /* HandRight > LeftHand */
-    -1, /* HipLeft */
-    2,  /* KneeLeft > RightUpperLeg */
-    4,  /* AnkleLeft > RightLowerLeg */
-    6,  /* FootLeft > RightFoot */
-    -1, /* HipRight */
-    1,  /* KneeRight > LeftUpperLeg */
-    3,  /* AnkleRight > LeftLowerLeg */
-    5,  /* FootRight > LeftFoot */
-    8,  /* SpineShoulder > Chest */
-    47, /* HandTipLeft > RightMiddleDistal */
-    41, /* ThumbLeft > RightThumbDistal */
-    32, /* HandTipRight > LeftMiddleDistal */
-    26, /* ThumbRight > LeftThumbDistal */
-};
-
-/* The original's calibration, axis-angle in degrees about Up (+Y) or Right (+X). */
-static rf_quat calibration(int joint)
-{
-    float up = 0, right = 0;
-    switch (joint) {
-    case RF_KJ_SHOULDER_LEFT:
-        up = -180;
-        break;
-    case RF_KJ_SHOULDER_RIGHT:
-        up = 180;
-        break;
-    case RF_KJ_ELBOW_LEFT:
-        up = -90;
-        break;
-    case RF_KJ_ELBOW_RIGHT:
-        up = 90;
-        break;
-    case RF_KJ_WRIST_LEFT:
-        up = 180;
-        break;
-    case RF_KJ_WRIST_RIGHT:
-        up = -180;
-        break;
-    case RF_KJ_HAND_LEFT:
-        up = 90;
-        break;
-    case RF_KJ_HAND_RIGHT:
-        up = -90;
-        break;
-    case RF_KJ_KNEE_LEFT:
-    case RF_KJ_ANKLE_LEFT:
-        up = 90;
-        break;
-    case RF_KJ_KNEE_RIGHT:
-    case RF_KJ_ANKLE_RIGHT:
-        up = -90;
-        break;
-    case RF_KJ_FOOT_LEFT:
-    case RF_KJ_FOOT_RIGHT:
-        right = -90;
-        break;
-    default:
-        return rf_quat_identity();
-    }
-    const float deg = (float)(RF_PI / 180.0);
-    return up != 0 ? rf_quat_from_axis_angle(rf_vec3_make(0, 1, 0), up * deg)
-                   : rf_quat_from_axis_angle(rf_vec3_make(1, 0, 0), right * deg);
-}
-
-/* Kinect JointTypes with every parent first. */
-static const int kinect_order[RF_KJ_COUNT] = {0,  1,  20, 2,  3,  4,  5,  6,  7,  21, 22, 8, 9,
-                                              10, 11, 23, 24, 12, 13, 14, 15, 16, 17, 18, 19};
-
-size_t rf_vmc_solve_kinect(rf_vmc_bone *out, size_t cap, const rf_body *body,
-                           const rf_quat *head_rot)
-{
-    rf_quat abs_rot[RF_KJ_COUNT];
-    size_t n = 0;
-    for (int k = 0; k < RF_KJ_COUNT; k++) {
-        int j = kinect_order[k], p = rf_kinect_joint_parent(j);
-        const rf_joint *jt = &body->joints[j];
-        rf_quat q;
-        if (jt->flags & RF_JOINT_HAS_ROT)
-            q = rf_quat_normalize(jt->rot);
-        else if (j == RF_KJ_HEAD && head_rot)
-            q = rf_quat_normalize(*head_rot);
-        else
-            q = p >= 0 ? abs_rot[p] : rf_quat_identity(); /* no orientation: follow the parent */
-        abs_rot[j] = q;
-    }
-    for (int k = 0; k < RF_KJ_COUNT && n < cap; k++) {
-        int j = kinect_order[k];
-        if (kinect_to_bone[j] < 0)
-            continue;
-        int p = rf_kinect_joint_parent(j);
-        while (p >= 0 && kinect_to_bone[p] < 0)
-            p = rf_kinect_joint_parent(p);
-        rf_quat a = rf_quat_mul(abs_rot[j], calibration(j));
-        rf_vmc_bone *b = &out[n++];
-        b->bone = kinect_to_bone[j];
-        if (p < 0) {
-            b->rot = rf_unity_quat(a);
-            b->pos = rf_unity_vec3(body->joints[j].pos);
-        } else {
-            rf_quat pa_inv = rf_quat_inverse(rf_quat_mul(abs_rot[p], calibration(p)));
-            b->rot = rf_unity_quat(rf_quat_normalize(rf_quat_mul(pa_inv, a)));
-            rf_vec3 d = rf_vec3_sub(body->joints[j].pos, body->joints[p].pos);
-            b->pos = rf_unity_vec3(rf_quat_rotate(pa_inv, d));
-        }
-    }
-    return n;
 }
 
 /* ---- blend shapes ---- */
@@ -228,12 +106,45 @@ static size_t kinect_blends(blend *out, const float *w)
     return n;
 }
 
+/* A blend shape's name, Left and Right swapped when mirrored. */
+static void blend_name(char *out, size_t size, const char *name, int mirror)
+{
+    const char *l = mirror ? strstr(name, "Left") : NULL,
+               *r = mirror ? strstr(name, "Right") : NULL;
+    if (l && (!r || l < r))
+        snprintf(out, size, "%.*sRight%s", (int)(l - name), name, l + 4);
+    else if (r)
+        snprintf(out, size, "%.*sLeft%s", (int)(r - name), name, r + 5);
+    else
+        snprintf(out, size, "%s", name);
+}
+
+/* ---- the export frame to Unity's ---- */
+
+rf_vec3 rf_vmc_from_rig_vec3(rf_vec3 v)
+{
+    /* Both face +Z with +Y up; the rig's left is +X, Unity's -X. */
+    return rf_vec3_make(-v.x, v.y, v.z);
+}
+
+rf_quat rf_vmc_from_rig_quat(rf_quat q)
+{
+    /* The reflection x -> -x conjugates a rotation to (x, -y, -z, w). */
+    return rf_quat_make(q.x, -q.y, -q.z, q.w);
+}
+
 /* ---- the sender ---- */
 
 struct rf_vmc_out {
     lo_address addr;
     unsigned long long sent;
     char target[300];
+    int mirror;
+    rf_live_solver *solver; /* made at the first Kinect frame */
+    int solver_failed;      /* reported once */
+    int have_ref;
+    uint64_t ref_body; /* the body the reference below belongs to */
+    rf_vec3 ref;       /* hips at the first sample, export frame */
 };
 
 int rf_vmc_out_open(rf_vmc_out **out, const char *host_port)
@@ -263,6 +174,15 @@ int rf_vmc_out_open(rf_vmc_out **out, const char *host_port)
     return 0;
 }
 
+void rf_vmc_out_set_mirror(rf_vmc_out *v, int mirror)
+{
+    if (v->mirror == (mirror != 0))
+        return;
+    v->mirror = mirror != 0;
+    rf_live_solver_free(v->solver);
+    v->solver = NULL;
+}
+
 static void add_pose(lo_bundle b, const char *path, const char *name, rf_vec3 p, rf_quat q)
 {
     lo_message m = lo_message_new();
@@ -275,6 +195,50 @@ static void add_pose(lo_bundle b, const char *path, const char *name, rf_vec3 p,
     lo_message_add_float(m, q.z);
     lo_message_add_float(m, q.w);
     lo_bundle_add_message(b, path, m);
+}
+
+/*
+ * The body's bones: the live solve onto the Mecanim rig, every bone that
+ * is a HumanBodyBones bone with its local rotation and rest offset. The
+ * hips stand where the performer stands against their first sample, with
+ * the feet on the floor (the rest pose's hip height). Returns 0 when
+ * nothing was solved; a solver error is reported once and sends no bones.
+ */
+static int add_bones(rf_vmc_out *v, lo_bundle b, const rf_frame *frame, const rf_take_meta *meta)
+{
+    if (!v->solver && !v->solver_failed) {
+        rf_solve_options opt;
+        rf_solve_options_init(&opt);
+        opt.mirror = v->mirror;
+        int err = rf_live_solver_create(&v->solver, meta, "mecanim", &opt);
+        if (err < 0) {
+            v->solver_failed = 1;
+            return err;
+        }
+    }
+    rf_pose pose;
+    int rc = v->solver ? rf_live_solver_update(v->solver, frame, 0, &pose) : 0;
+    if (rc <= 0)
+        return rc;
+    const rf_rig *rig = rf_live_solver_rig(v->solver);
+    const rf_vec3 *rest = rf_live_solver_rest(v->solver);
+    rf_vec3 hips = rf_vec3_add(pose.root, rig->bones[0].offset);
+    if (!v->have_ref || rf_live_solver_body(v->solver) != v->ref_body) {
+        v->ref_body = rf_live_solver_body(v->solver);
+        v->ref = hips;
+        v->have_ref = 1;
+    }
+    float feet = fminf(rest[RF_KJ_FOOT_LEFT].y, rest[RF_KJ_FOOT_RIGHT].y);
+    float height = rest[RF_KJ_SPINE_BASE].y - feet;
+    rf_vec3 at = rf_vec3_make(hips.x - v->ref.x, height + hips.y - v->ref.y, hips.z - v->ref.z);
+    for (size_t i = 0; i < rig->count; i++) {
+        const rf_rig_bone *bone = &rig->bones[i];
+        if (bone->end_site || rf_human_bone_from_name(bone->name) < 0)
+            continue;
+        rf_vec3 p = rf_vmc_from_rig_vec3(i == 0 ? at : bone->offset);
+        add_pose(b, "/VMC/Ext/Bone/Pos", bone->name, p, rf_vmc_from_rig_quat(pose.local[i]));
+    }
+    return 1;
 }
 
 int rf_vmc_out_send(rf_vmc_out *v, const rf_frame *frame, const rf_take_meta *meta)
@@ -296,15 +260,9 @@ int rf_vmc_out_send(rf_vmc_out *v, const rf_frame *frame, const rf_take_meta *me
     lo_message_add_float(m, (float)((double)frame->t_us / 1e6));
     lo_bundle_add_message(b, "/VMC/Ext/T", m);
     add_pose(b, "/VMC/Ext/Root/Pos", "root", rf_vec3_make(0, 0, 0), rf_quat_identity());
-    if (body >= 0 && meta->joint_set == RF_JOINTS_KINECT2) {
-        rf_vmc_bone bones[RF_KJ_COUNT];
-        const rf_quat *head =
-            (frame->flags & RF_FRAME_FACE) && frame->face.has_head ? &frame->face.head_rot : NULL;
-        size_t n = rf_vmc_solve_kinect(bones, RF_KJ_COUNT, &frame->bodies[body], head);
-        for (size_t i = 0; i < n; i++)
-            add_pose(b, "/VMC/Ext/Bone/Pos", rf_human_bone_name(bones[i].bone), bones[i].pos,
-                     bones[i].rot);
-    }
+    int solved = 0;
+    if (body >= 0 && meta->joint_set == RF_JOINTS_KINECT2)
+        solved = add_bones(v, b, frame, meta);
     if (frame->flags & RF_FRAME_FACE) {
         blend blends[RF_MAX_FACE_CHANNELS];
         size_t n = 0;
@@ -315,8 +273,10 @@ int rf_vmc_out_send(rf_vmc_out *v, const rf_frame *frame, const rf_take_meta *me
                 blends[n++] = (blend){meta->face_channel_names[i], frame->face.weights[i]};
         }
         for (size_t i = 0; i < n; i++) {
+            char name[48];
+            blend_name(name, sizeof name, blends[i].name, v->mirror);
             m = lo_message_new();
-            lo_message_add_string(m, blends[i].name);
+            lo_message_add_string(m, name);
             lo_message_add_float(m, blends[i].value);
             lo_bundle_add_message(b, "/VMC/Ext/Blend/Val", m);
         }
@@ -329,7 +289,7 @@ int rf_vmc_out_send(rf_vmc_out *v, const rf_frame *frame, const rf_take_meta *me
         return rf_error_set(RF_EIO, v->target, 0, 0, "VMC send failed: %s",
                             lo_address_errstr(v->addr));
     v->sent++;
-    return 0;
+    return solved < 0 ? solved : 0;
 }
 
 unsigned long long rf_vmc_out_count(const rf_vmc_out *v)
@@ -341,6 +301,7 @@ void rf_vmc_out_free(rf_vmc_out *v)
 {
     if (!v)
         return;
+    rf_live_solver_free(v->solver);
     lo_address_free(v->addr);
     free(v);
 }
