@@ -29,20 +29,28 @@ speak "stop the car" "$d/car.wav" || exit 1
 speak "mark" "$d/mark.wav" || exit 1
 speak "cancel take" "$d/cancel.wav" || exit 1
 
-# serve_voice TAG SECONDS ARGS...: serve + one voice client; waits for both.
+# serve_voice TAG SECONDS ARGS...: serve + one voice client (and, with
+# TAP=1, `reflecta tap` as a second client); waits for them all.
 serve_voice() {
-    local tag=$1 secs=$2 sock="unix:$d/$1.sock"
+    local tag=$1 secs=$2 sock="unix:$d/$1.sock" clients=1 tap=
     shift 2
+    [ "${TAP:-0}" = 1 ] && clients=2
     mkdir -p "$d/$tag.rec"
-    "$RF_BIN" serve --listen "$sock" --wait-clients 1 --duration "$secs" --timeout 30 \
+    "$RF_BIN" serve --listen "$sock" --wait-clients $clients --duration "$secs" --timeout 30 \
         --record-dir "$d/$tag.rec" --no-keys "$@" </dev/null 2>"$d/$tag.log" &
     local server=$!
     live_pids+=("$server")
     "$TOOL" voice-client "$sock" --timeout 30 >"$d/$tag.client" &
     local client=$!
     live_pids+=("$client")
+    if [ $clients = 2 ]; then
+        "$RF_BIN" tap "$sock" --timeout 30 >"$d/$tag.tap" 2>"$d/$tag.tap.err" &
+        tap=$!
+        live_pids+=("$tap")
+    fi
     wait_pid "$server" 40 || { cat "$d/$tag.log"; echo "FAIL: serve $tag exited non-zero"; return 1; }
     wait_pid "$client" 10 || { echo "FAIL: the $tag client failed"; return 1; }
+    [ -z "$tap" ] || wait_pid "$tap" 10 || { echo "FAIL: reflecta tap failed"; return 1; }
     sed 's/^/     /' "$d/$tag.log"
 }
 
@@ -82,8 +90,14 @@ check $? "\"stop the car\" was heard and rejected"
 "$RF_BIN" say --json recording 2>/dev/null |
     python3 -c 'import json, sys; print(" ".join(str(v["viseme"]) for v in json.load(sys.stdin) if v["viseme"]))' \
         >"$d/say.txt"
-serve_voice speak 5 --voice --voice-file "$d/start.wav,silence:2" --speak --speak-device none
+TAP=1 serve_voice speak 5 --voice --voice-file "$d/start.wav,silence:2" --speak --speak-device none
 check $? "serve --speak runs"
+# `reflecta tap` prints the spoken command and the visemes, in order.
+tapped=$(awk '$1 == "viseme" && $2 != 0 { printf "%s ", $2 }' "$d/speak.tap")
+echo "     tap printed: $(grep -m1 '^voice ' "$d/speak.tap"); visemes ${tapped:-none}"
+grep -q "^voice start_recording$" "$d/speak.tap" && [ "$tapped" = "$(cat "$d/say.txt") " ] &&
+    grep -Eq "^viseme 0 SILENCE$" "$d/speak.tap"
+check $? "reflecta tap prints the VoiceCommand and the Viseme messages"
 python3 - "$d/speak.client" "$d/say.txt" <<'EOF'
 import sys
 vis = []

@@ -10,6 +10,7 @@
 #include "cli.h"
 #include "reflecta/client.h"
 #include "reflecta/error.h"
+#include "reflecta/speech.h"
 #include "reflecta/transport.h"
 
 static volatile sig_atomic_t tap_stop;
@@ -27,7 +28,8 @@ void cmd_tap_help(void)
            "Connects to 'reflecta serve' at ADDR (default %s;\n"
            "also fifo:DIR, tcp:HOST:PORT) and prints each frame: sequence, time, bodies,\n"
            "face, and the latency from the frame leaving the source to its arrival here.\n"
-           "Recording events are printed as they come. At the end: frames, frames missing\n"
+           "Recording events, spoken commands ('voice WORD') and visemes ('viseme ID NAME')\n"
+           "are printed as they come. At the end: frames, frames missing\n"
            "(dropped for this client), latency p50/p99.\n\n"
            "options:\n"
            "  --count N        stop after N frames\n"
@@ -48,6 +50,21 @@ static int tap_cmp(const void *a, const void *b)
 {
     int64_t x = *(const int64_t *)a, y = *(const int64_t *)b;
     return (x > y) - (x < y);
+}
+
+/* The 2015 messages without a frame: a spoken command, a viseme, keys. */
+static void tap_other(const rf_message *m)
+{
+    static const char *const types[] = {"Viseme",   "VoiceCommand", "KinectBody", "KinectFace",
+                                        "KeyPress", "KeyDown",      "KeyUp",      "MouseMove"};
+    if (m->legacy_type == 0)
+        printf("viseme %d %s\n", m->viseme, rf_viseme_name(m->viseme));
+    else if (m->legacy_type == 1)
+        printf("voice %s\n", m->voice_command[0] ? m->voice_command : "(empty)");
+    else if (m->legacy_type >= 0 && m->legacy_type < 8)
+        printf("command %s\n", types[m->legacy_type]);
+    else
+        printf("command type %d\n", m->legacy_type);
 }
 
 static void tap_frame(const rf_client_event *ev, const rf_take_meta *meta, double lat_us,
@@ -183,6 +200,8 @@ int cmd_tap(int argc, char **argv)
                 lat[lat_n++] = d;
             if (!summary_only)
                 tap_frame(&ev, rf_client_meta(c), (double)d / 1000.0, joints);
+        } else if (ev.msg.kind == RF_MSG_OTHER && !summary_only) {
+            tap_other(&ev.msg);
         } else if (ev.msg.kind == RF_MSG_RECORD && !summary_only) {
             static const char *const names[] = {"started", "stopped", "mark", "failed"};
             const rf_record_event *r = &ev.msg.record;
