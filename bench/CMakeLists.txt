@@ -4,6 +4,7 @@
 set(RF_BENCHES
     bvh
     live
+    solve
     view)
 
 foreach(name ${RF_BENCHES})

@@ -163,7 +163,7 @@ static int kcsv_parse_state(kcsv_reader *r, int j, uint8_t *out)
  * 1 read, 0 end of file, <0 error. */
 static int kcsv_timestamp(kcsv_reader *r, int64_t *ticks)
 {
-    int term, err;
+    int term = KCSV_TERM_END, err;
     for (;;) {
         if ((err = kcsv_field(r, &term)) < 0)
             return err;
