@@ -61,10 +61,7 @@
 #define ANIM_PATH_MAX 1024
 #define ANIM_BODIES   64
 
-typedef struct {
-    rf_writer *w;
-    rf_take take;
-} anim_writer;
+typedef rf_take_buffer anim_writer; /* io_impl.h */
 
 /* What a clip is made of, resolved from the options. */
 typedef struct {
@@ -552,21 +549,6 @@ static int anim_sample(anim_clip *cl, const rf_motion *m, const rf_export_face *
 
 /* ---- the writer ---- */
 
-static int anim_w_write(void *impl, const rf_frame *frame)
-{
-    anim_writer *aw = impl;
-    return rf_take_append(&aw->take, frame);
-}
-
-static void anim_w_free(void *impl)
-{
-    anim_writer *aw = impl;
-    if (!aw)
-        return;
-    rf_take_dispose(&aw->take);
-    free(aw);
-}
-
 /* The clip's name: the file name without directory and extension. */
 static void anim_clip_name(char *out, size_t size, const char *path)
 {
@@ -688,7 +670,8 @@ static int anim_w_finish(void *impl)
     return err;
 }
 
-static const rf_writer_ops anim_writer_ops = {anim_w_write, anim_w_finish, anim_w_free};
+static const rf_writer_ops anim_writer_ops = {rf_take_buffer_write, anim_w_finish,
+                                              rf_take_buffer_free};
 
 int rf_anim_writer_open(rf_writer *w)
 {
@@ -704,12 +687,8 @@ int rf_anim_writer_open(rf_writer *w)
     for (size_t i = 0; i < 2; i++)
         if (names[i] && (strlen(names[i]) >= ANIM_PATH_MAX || strchr(names[i], '\n')))
             return rf_error_set(RF_EINVAL, w->path, 0, 0, "bad transform path '%.40s'", names[i]);
-    anim_writer *aw = calloc(1, sizeof *aw);
-    if (!aw)
-        return rf_error_set(RF_ENOMEM, w->path, 0, 0, "out of memory");
-    aw->w = w;
-    rf_take_init(&aw->take, &w->meta);
-    w->impl = aw;
+    if ((err = rf_take_buffer_open(w)) < 0)
+        return err;
     w->ops = &anim_writer_ops;
     return 0;
 }

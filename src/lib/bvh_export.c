@@ -45,25 +45,7 @@
 
 #define BVH_MAX_FRAMES 50000000.0 /* ~19 days at 30 fps: a sanity bound */
 
-typedef struct {
-    rf_writer *w;
-    rf_take take;
-} bvh_writer;
-
-static int bvh_w_write(void *impl, const rf_frame *frame)
-{
-    bvh_writer *bw = impl;
-    return rf_take_append(&bw->take, frame);
-}
-
-static void bvh_w_free(void *impl)
-{
-    bvh_writer *bw = impl;
-    if (!bw)
-        return;
-    rf_take_dispose(&bw->take);
-    free(bw);
-}
+typedef rf_take_buffer bvh_writer; /* io_impl.h */
 
 /* Angles of q in order, each within a half turn of prev where possible:
  * of the two Euler solutions (a, b, c) and (a + pi, pi - b, c + pi), the
@@ -328,7 +310,8 @@ static int bvh_w_finish(void *impl)
     return 0;
 }
 
-static const rf_writer_ops bvh_writer_ops = {bvh_w_write, bvh_w_finish, bvh_w_free};
+static const rf_writer_ops bvh_writer_ops = {rf_take_buffer_write, bvh_w_finish,
+                                             rf_take_buffer_free};
 
 int rf_bvh_writer_open(rf_writer *w)
 {
@@ -340,12 +323,9 @@ int rf_bvh_writer_open(rf_writer *w)
         return rf_error_set(RF_EINVAL, w->path, 0, 0,
                             "--rig %s needs a Kinect take; this take has its own hierarchy",
                             opt->rig);
-    bvh_writer *bw = calloc(1, sizeof *bw);
-    if (!bw)
-        return rf_error_set(RF_ENOMEM, w->path, 0, 0, "out of memory");
-    bw->w = w;
-    rf_take_init(&bw->take, &w->meta);
-    w->impl = bw;
+    int err = rf_take_buffer_open(w);
+    if (err < 0)
+        return err;
     w->ops = &bvh_writer_ops;
     return 0;
 }

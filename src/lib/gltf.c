@@ -44,10 +44,7 @@
 
 #define GLTF_BODIES 64
 
-typedef struct {
-    rf_writer *w;
-    rf_take take;
-} gltf_writer;
+typedef rf_take_buffer gltf_writer; /* io_impl.h */
 
 /* The times of one animated thing: seconds, strictly increasing. */
 typedef struct {
@@ -418,21 +415,6 @@ static int gltf_face_only(gltf_doc *d, const rf_export_face *face, const rf_expo
 
 /* ---- the writer ---- */
 
-static int gltf_w_write(void *impl, const rf_frame *frame)
-{
-    gltf_writer *gw = impl;
-    return rf_take_append(&gw->take, frame);
-}
-
-static void gltf_w_free(void *impl)
-{
-    gltf_writer *gw = impl;
-    if (!gw)
-        return;
-    rf_take_dispose(&gw->take);
-    free(gw);
-}
-
 static int gltf_w_finish(void *impl)
 {
     gltf_writer *gw = impl;
@@ -499,7 +481,8 @@ out:
     return err;
 }
 
-static const rf_writer_ops gltf_writer_ops = {gltf_w_write, gltf_w_finish, gltf_w_free};
+static const rf_writer_ops gltf_writer_ops = {rf_take_buffer_write, gltf_w_finish,
+                                              rf_take_buffer_free};
 
 int rf_gltf_writer_open(rf_writer *w)
 {
@@ -507,12 +490,8 @@ int rf_gltf_writer_open(rf_writer *w)
     int err = rf_export_check_options(opt, &w->meta, w->path);
     if (err < 0)
         return err;
-    gltf_writer *gw = calloc(1, sizeof *gw);
-    if (!gw)
-        return rf_error_set(RF_ENOMEM, w->path, 0, 0, "out of memory");
-    gw->w = w;
-    rf_take_init(&gw->take, &w->meta);
-    w->impl = gw;
+    if ((err = rf_take_buffer_open(w)) < 0)
+        return err;
     w->ops = &gltf_writer_ops;
     return 0;
 }

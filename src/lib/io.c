@@ -194,6 +194,32 @@ void rf_write_options_init(rf_write_options *opt)
 
 typedef int (*writer_opener)(rf_writer *);
 
+int rf_take_buffer_open(rf_writer *w)
+{
+    rf_take_buffer *b = calloc(1, sizeof *b);
+    if (!b)
+        return rf_error_set(RF_ENOMEM, w->path, 0, 0, "out of memory");
+    b->w = w;
+    rf_take_init(&b->take, &w->meta);
+    w->impl = b;
+    return 0;
+}
+
+int rf_take_buffer_write(void *impl, const rf_frame *frame)
+{
+    rf_take_buffer *b = impl;
+    return rf_take_append(&b->take, frame);
+}
+
+void rf_take_buffer_free(void *impl)
+{
+    rf_take_buffer *b = impl;
+    if (!b)
+        return;
+    rf_take_dispose(&b->take);
+    free(b);
+}
+
 static writer_opener writer_for(rf_format fmt, const rf_write_options *opt)
 {
     switch (fmt) {

@@ -48,6 +48,20 @@ struct rf_writer {
 };
 
 /*
+ * Writers that need the whole take before they write (BVH, .anim, glTF)
+ * buffer it: rf_take_buffer_open makes w->impl an rf_take_buffer, and
+ * rf_take_buffer_write / rf_take_buffer_free serve as their ops' write and
+ * free; their finish writes the file from the buffered take.
+ */
+typedef struct {
+    rf_writer *w;
+    rf_take take;
+} rf_take_buffer;
+int rf_take_buffer_open(rf_writer *w);
+int rf_take_buffer_write(void *impl, const rf_frame *frame);
+void rf_take_buffer_free(void *impl);
+
+/*
  * Each format module provides an opener. Readers fill r->meta and set
  * r->ops/r->impl; `fp` is an open file positioned at byte 0 that the
  * reader takes over (closes in free). Writers set w->ops/w->impl and write
