@@ -25,6 +25,10 @@ typedef enum {
     RF_BVH_ZROT
 } rf_bvh_channel;
 
+/* The channel's name as files spell it ("Xposition" ... "Zrotation"), "?"
+ * out of range. */
+const char *rf_bvh_channel_name(rf_bvh_channel c);
+
 /* Parser limits: joints (End Sites included), motion values (frames x
  * channels) and the magnitude of any number in the file. */
 #define RF_BVH_MAX_JOINTS    1024

@@ -1,7 +1,8 @@
 /*
- * bvh.c - Biovision hierarchy files: a tokenizer over the whole buffer
- * that tracks line and column, the raw document (rf_bvh), its writer,
- * forward kinematics, and the take reader behind rf_reader.
+ * bvh.c - reading Biovision hierarchy files: a tokenizer over the whole
+ * buffer that tracks line and column, and the raw document (rf_bvh). Its
+ * writer is bvh_write.c; forward kinematics and the take reader behind
+ * rf_reader are bvh_take.c.
  *
  * The parser makes one pass over the text and allocates twice: the joint
  * array (grown while the hierarchy is read) and the motion block (sized
@@ -365,8 +366,12 @@ typedef struct {
     size_t depth;
 } bvh_build;
 
-static const char *const bvh_channel_names[6] = {"Xposition", "Yposition", "Zposition",
-                                                 "Xrotation", "Yrotation", "Zrotation"};
+const char *rf_bvh_channel_name(rf_bvh_channel c)
+{
+    static const char *const names[6] = {"Xposition", "Yposition", "Zposition",
+                                         "Xrotation", "Yrotation", "Zrotation"};
+    return (unsigned)c < 6 ? names[c] : "?";
+}
 
 static int bvh_channel_from(bvh_tok t, rf_bvh_channel *out)
 {
@@ -509,7 +514,7 @@ static int build_channels(bvh_build *b, bvh_lex *lx, bvh_tok kw)
         }
         if (seen & (1u << c))
             return lex_fail(lx, RF_EPARSE, t.at, "channel %s repeated in joint '%s'",
-                            bvh_channel_names[c], j->name);
+                            rf_bvh_channel_name(c), j->name);
         seen |= 1u << c;
         j->channels[i] = c;
     }
@@ -523,7 +528,7 @@ static int build_channels(bvh_build *b, bvh_lex *lx, bvh_tok kw)
     rf_bvh_channel c;
     if (bvh_channel_from(t, &c))
         return lex_fail(lx, RF_EPARSE, t.at, "CHANNELS %llu is followed by a further channel %s",
-                        (unsigned long long)n, bvh_channel_names[c]);
+                        (unsigned long long)n, rf_bvh_channel_name(c));
     *lx = after;
     return 0;
 }
@@ -876,20 +881,26 @@ static void bvh_unload(bvh_source *src)
     memset(src, 0, sizeof *src);
 }
 
-int rf_bvh_read_file(rf_bvh *out, const char *path)
+int rf_bvh_parse_stream(rf_bvh *out, FILE *fp, const char *path, size_t *bytes)
 {
     bvh_source src;
-    int err;
-    FILE *fp = fopen(path, "rb");
-    if (!fp)
-        return rf_error_set(RF_EIO, path, 0, 0, "cannot open");
-    err = bvh_load(&src, fp, path);
+    int err = bvh_load(&src, fp, path);
     fclose(fp);
     if (err < 0)
         return err;
+    if (bytes)
+        *bytes = src.len;
     err = rf_bvh_parse(out, src.text, src.len, path);
     bvh_unload(&src);
     return err;
+}
+
+int rf_bvh_read_file(rf_bvh *out, const char *path)
+{
+    FILE *fp = fopen(path, "rb");
+    if (!fp)
+        return rf_error_set(RF_EIO, path, 0, 0, "cannot open");
+    return rf_bvh_parse_stream(out, fp, path, NULL);
 }
 
 void rf_bvh_dispose(rf_bvh *bvh)
@@ -899,535 +910,4 @@ void rf_bvh_dispose(rf_bvh *bvh)
     free(bvh->joints);
     free(bvh->motion);
     memset(bvh, 0, sizeof *bvh);
-}
-
-/* ================================================================== */
-/* Writing                                                             */
-/* ================================================================== */
-
-typedef struct {
-    FILE *fp;
-    char buf[1 << 16];
-    size_t n;
-    int failed;
-} bvh_out;
-
-static void out_flush(bvh_out *o)
-{
-    if (o->n && fwrite(o->buf, 1, o->n, o->fp) != o->n)
-        o->failed = 1;
-    o->n = 0;
-}
-
-static void out_str(bvh_out *o, const char *s)
-{
-    size_t n = strlen(s);
-    if (o->n + n > sizeof o->buf)
-        out_flush(o);
-    if (n > sizeof o->buf) {
-        if (fwrite(s, 1, n, o->fp) != n)
-            o->failed = 1;
-        return;
-    }
-    memcpy(o->buf + o->n, s, n);
-    o->n += n;
-}
-
-/*
- * Appends v exactly as printf("%.6f", (double)v) would. For |v| < 1e12 the
- * product v * 1e6 is exact in a double (24 significant bits times
- * 1e6 = 2^6 * 15625, 14 bits), so rint's round-half-even gives the digits
- * glibc prints; larger values go through snprintf.
- */
-static void out_fixed6(bvh_out *o, float fv)
-{
-    double v = (double)fv;
-    if (o->n + 64 > sizeof o->buf)
-        out_flush(o);
-    char *w = o->buf + o->n;
-    if (!(fabs(v) < 1e12)) {
-        char tmp[400];
-        snprintf(tmp, sizeof tmp, "%.6f", v);
-        out_str(o, tmp);
-        return;
-    }
-    if (signbit(v)) {
-        *w++ = '-';
-        v = -v;
-    }
-    uint64_t n = (uint64_t)rint(v * 1e6);
-    uint64_t ip = n / 1000000, fp = n % 1000000;
-    char digits[24];
-    int k = 0;
-    do {
-        digits[k++] = (char)('0' + (int)(ip % 10));
-        ip /= 10;
-    } while (ip);
-    while (k)
-        *w++ = digits[--k];
-    *w++ = '.';
-    for (int i = 5; i >= 0; i--) {
-        w[i] = (char)('0' + (int)(fp % 10));
-        fp /= 10;
-    }
-    w += 6;
-    o->n = (size_t)(w - o->buf);
-}
-
-static void out_char(bvh_out *o, char c)
-{
-    if (o->n + 1 > sizeof o->buf)
-        out_flush(o);
-    o->buf[o->n++] = c;
-}
-
-static void out_indent(bvh_out *o, size_t depth)
-{
-    for (size_t i = 0; i < depth; i++)
-        out_char(o, '\t');
-}
-
-/* Checks what the writer relies on; RF_EINVAL naming the first problem. */
-static int bvh_check(const rf_bvh *bvh)
-{
-    size_t sum = 0;
-    if (bvh->joint_count == 0 || !bvh->joints)
-        return rf_error_set(RF_EINVAL, NULL, 0, 0, "BVH without joints");
-    if (!(bvh->frame_time >= 0 && bvh->frame_time < 1e300))
-        return rf_error_set(RF_EINVAL, NULL, 0, 0, "bad frame time %g", bvh->frame_time);
-    for (size_t j = 0; j < bvh->joint_count; j++) {
-        const rf_bvh_joint *jt = &bvh->joints[j];
-        size_t nlen = strnlen(jt->name, sizeof jt->name);
-        /* End Site names are not written. */
-        if (!jt->is_end_site && (nlen == 0 || nlen == sizeof jt->name || strpbrk(jt->name, "\n{")))
-            return rf_error_set(RF_EINVAL, NULL, 0, 0, "joint %zu: empty or unwritable name", j);
-        if (jt->parent < -1 || jt->parent >= (int)j)
-            return rf_error_set(RF_EINVAL, NULL, 0, 0, "joint '%s': parent %d not before it",
-                                jt->name, jt->parent);
-        if (jt->parent >= 0 && bvh->joints[jt->parent].is_end_site)
-            return rf_error_set(RF_EINVAL, NULL, 0, 0, "joint '%s': parent is an End Site",
-                                jt->name);
-        if (jt->channel_count < 0 || jt->channel_count > 6 ||
-            (jt->is_end_site && jt->channel_count > 0))
-            return rf_error_set(RF_EINVAL, NULL, 0, 0, "joint '%s': %d channels", jt->name,
-                                jt->channel_count);
-        for (int c = 0; c < jt->channel_count; c++)
-            if ((int)jt->channels[c] < 0 || (int)jt->channels[c] > 5)
-                return rf_error_set(RF_EINVAL, NULL, 0, 0, "joint '%s': bad channel", jt->name);
-        if (jt->first_channel > bvh->channel_count ||
-            (size_t)jt->channel_count > bvh->channel_count - jt->first_channel)
-            return rf_error_set(RF_EINVAL, NULL, 0, 0, "joint '%s': channels out of the row",
-                                jt->name);
-        if (!rf_vec3_is_finite(jt->offset))
-            return rf_error_set(RF_EINVAL, NULL, 0, 0, "joint '%s': offset not finite", jt->name);
-        sum += (size_t)jt->channel_count;
-    }
-    if (sum != bvh->channel_count)
-        return rf_error_set(RF_EINVAL, NULL, 0, 0, "joints have %zu channels, the rows %zu", sum,
-                            bvh->channel_count);
-    if (sum > 0 && bvh->frame_count > SIZE_MAX / sizeof(float) / sum)
-        return rf_error_set(RF_EINVAL, NULL, 0, 0, "motion too large");
-    if (sum > 0 && bvh->frame_count > 0 && !bvh->motion)
-        return rf_error_set(RF_EINVAL, NULL, 0, 0, "no motion values");
-    return 0;
-}
-
-int rf_bvh_write(FILE *fp, const rf_bvh *bvh)
-{
-    size_t n = bvh->joint_count;
-    int *first_child = NULL, *next_sibling = NULL, *stack = NULL;
-    size_t *order = NULL, *depth = NULL, *col = NULL;
-    bvh_out *o = NULL;
-    int err;
-    if ((err = bvh_check(bvh)) < 0)
-        return err;
-    first_child = malloc(n * sizeof *first_child);
-    next_sibling = malloc(n * sizeof *next_sibling);
-    stack = malloc(n * sizeof *stack);
-    order = malloc(n * sizeof *order);
-    depth = malloc(n * sizeof *depth);
-    col = malloc((bvh->channel_count + 1) * sizeof *col);
-    o = malloc(sizeof *o);
-    if (!first_child || !next_sibling || !stack || !order || !depth || !col || !o) {
-        err = rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
-        goto done;
-    }
-    o->fp = fp;
-    o->n = 0;
-    o->failed = 0;
-
-    /* Depth-first order, siblings in index order: link children backwards. */
-    for (size_t j = 0; j < n; j++)
-        first_child[j] = next_sibling[j] = -1;
-    for (size_t j = n; j-- > 0;) {
-        int p = bvh->joints[j].parent;
-        if (p >= 0) {
-            next_sibling[j] = first_child[p];
-            first_child[p] = (int)j;
-        }
-    }
-    size_t placed = 0, top = 0;
-    for (size_t r = n; r-- > 0;)
-        if (bvh->joints[r].parent < 0)
-            stack[top++] = (int)r;
-    while (top > 0) {
-        size_t j = (size_t)stack[--top];
-        int p = bvh->joints[j].parent;
-        depth[j] = p < 0 ? 0 : depth[p] + 1;
-        order[placed++] = j;
-        /* Push children so that the first child pops first. */
-        size_t mark = top;
-        for (int c = first_child[j]; c >= 0; c = next_sibling[c])
-            stack[top++] = c;
-        for (size_t a = mark, b = top; b > a + 1; a++, b--) {
-            int t = stack[a];
-            stack[a] = stack[b - 1];
-            stack[b - 1] = t;
-        }
-    }
-
-    /* Hierarchy. */
-    size_t open = 0, k = 0;
-    out_str(o, "HIERARCHY\n");
-    for (size_t i = 0; i < placed; i++) {
-        const rf_bvh_joint *jt = &bvh->joints[order[i]];
-        size_t d = depth[order[i]];
-        while (open > d) {
-            out_indent(o, --open);
-            out_str(o, "}\n");
-        }
-        out_indent(o, d);
-        if (jt->is_end_site) {
-            out_str(o, "End Site\n");
-        } else {
-            out_str(o, jt->parent < 0 ? "ROOT " : "JOINT ");
-            out_str(o, jt->name);
-            out_char(o, '\n');
-        }
-        out_indent(o, d);
-        out_str(o, "{\n");
-        out_indent(o, d + 1);
-        out_str(o, "OFFSET");
-        for (int a = 0; a < 3; a++) {
-            out_char(o, ' ');
-            out_fixed6(o, a == 0 ? jt->offset.x : a == 1 ? jt->offset.y : jt->offset.z);
-        }
-        out_char(o, '\n');
-        if (!jt->is_end_site) {
-            char head[32];
-            out_indent(o, d + 1);
-            snprintf(head, sizeof head, "CHANNELS %d", jt->channel_count);
-            out_str(o, head);
-            for (int c = 0; c < jt->channel_count; c++) {
-                out_char(o, ' ');
-                out_str(o, bvh_channel_names[jt->channels[c]]);
-                col[k++] = jt->first_channel + (size_t)c;
-            }
-            out_char(o, '\n');
-        }
-        open = d + 1;
-    }
-    while (open > 0) {
-        out_indent(o, --open);
-        out_str(o, "}\n");
-    }
-
-    /* Motion. */
-    char head[96];
-    snprintf(head, sizeof head, "MOTION\nFrames: %zu\nFrame Time: %.10g\n", bvh->frame_count,
-             bvh->frame_time);
-    out_str(o, head);
-    for (size_t f = 0; f < bvh->frame_count && k > 0; f++) {
-        const float *row = bvh->motion + f * bvh->channel_count;
-        for (size_t c = 0; c < k; c++) {
-            float v = row[col[c]];
-            if (!isfinite(v)) {
-                err = rf_error_set(RF_EINVAL, NULL, 0, 0, "frame %zu, channel %zu: not finite",
-                                   f + 1, c + 1);
-                goto done;
-            }
-            if (c)
-                out_char(o, ' ');
-            out_fixed6(o, v);
-        }
-        out_char(o, '\n');
-    }
-    out_flush(o);
-    if (o->failed || ferror(fp))
-        err = rf_error_set(RF_EIO, NULL, 0, 0, "write error");
-done:
-    free(first_child);
-    free(next_sibling);
-    free(stack);
-    free(order);
-    free(depth);
-    free(col);
-    free(o);
-    return err;
-}
-
-/* ================================================================== */
-/* Forward kinematics                                                  */
-/* ================================================================== */
-
-/* The channel row of joint j in frame f, or NULL (rest pose, bad index). */
-static const float *bvh_row(const rf_bvh *bvh, size_t f, const rf_bvh_joint *jt)
-{
-    if (f >= bvh->frame_count || !bvh->motion || jt->channel_count <= 0 || jt->channel_count > 6 ||
-        jt->first_channel > bvh->channel_count ||
-        (size_t)jt->channel_count > bvh->channel_count - jt->first_channel)
-        return NULL;
-    return bvh->motion + f * bvh->channel_count + jt->first_channel;
-}
-
-rf_quat rf_bvh_local_rotation(const rf_bvh *bvh, size_t f, size_t j)
-{
-    if (j >= bvh->joint_count)
-        return rf_quat_identity();
-    const rf_bvh_joint *jt = &bvh->joints[j];
-    const float *row = bvh_row(bvh, f, jt);
-    if (!row)
-        return rf_quat_identity();
-    /* q = q1 * q2 * q3 in channel order (intrinsic), in double. */
-    double x = 0, y = 0, z = 0, w = 1;
-    for (int c = 0; c < jt->channel_count; c++) {
-        int axis = (int)jt->channels[c] - RF_BVH_XROT;
-        if (axis < 0 || axis > 2)
-            continue;
-        double h = (double)row[c] * (RF_PI / 360.0);
-        double s = sin(h), cw = cos(h);
-        double bx = axis == 0 ? s : 0, by = axis == 1 ? s : 0, bz = axis == 2 ? s : 0;
-        double nx = w * bx + x * cw + y * bz - z * by;
-        double ny = w * by - x * bz + y * cw + z * bx;
-        double nz = w * bz + x * by - y * bx + z * cw;
-        double nw = w * cw - x * bx - y * by - z * bz;
-        x = nx, y = ny, z = nz, w = nw;
-    }
-    return rf_quat_make((float)x, (float)y, (float)z, (float)w);
-}
-
-rf_vec3 rf_bvh_local_translation(const rf_bvh *bvh, size_t f, size_t j)
-{
-    if (j >= bvh->joint_count)
-        return rf_vec3_make(0, 0, 0);
-    const rf_bvh_joint *jt = &bvh->joints[j];
-    rf_vec3 t = jt->offset;
-    const float *row = bvh_row(bvh, f, jt);
-    for (int c = 0; row && c < jt->channel_count; c++) {
-        if (jt->channels[c] == RF_BVH_XPOS)
-            t.x += row[c];
-        else if (jt->channels[c] == RF_BVH_YPOS)
-            t.y += row[c];
-        else if (jt->channels[c] == RF_BVH_ZPOS)
-            t.z += row[c];
-    }
-    return t;
-}
-
-void rf_bvh_fk(const rf_bvh *bvh, size_t f, rf_vec3 *world_pos, rf_quat *world_rot)
-{
-    rf_quat scratch[RF_BVH_MAX_JOINTS];
-    rf_quat *rot = world_rot ? world_rot : scratch;
-    size_t n = bvh->joint_count;
-    if (!world_rot && n > RF_BVH_MAX_JOINTS)
-        n = RF_BVH_MAX_JOINTS;
-    for (size_t j = 0; j < n; j++) {
-        int p = bvh->joints[j].parent;
-        rf_quat r = rf_bvh_local_rotation(bvh, f, j);
-        rf_vec3 t = rf_bvh_local_translation(bvh, f, j);
-        if (p < 0 || (size_t)p >= j) {
-            rot[j] = r;
-            world_pos[j] = t;
-        } else {
-            rot[j] = rf_quat_mul(rot[p], r);
-            world_pos[j] = rf_vec3_add(world_pos[p], rf_quat_rotate(rot[p], t));
-        }
-    }
-}
-
-/* ================================================================== */
-/* Units                                                               */
-/* ================================================================== */
-
-float rf_bvh_rest_height(const rf_bvh *bvh)
-{
-    rf_vec3 pos[RF_BVH_MAX_JOINTS];
-    size_t n = bvh->joint_count < RF_BVH_MAX_JOINTS ? bvh->joint_count : RF_BVH_MAX_JOINTS;
-    rf_vec3 lo = rf_vec3_make(0, 0, 0), hi = lo;
-    for (size_t j = 0; j < n; j++) {
-        int p = bvh->joints[j].parent;
-        pos[j] = bvh->joints[j].offset;
-        if (p >= 0 && (size_t)p < j)
-            pos[j] = rf_vec3_add(pos[p], pos[j]);
-        if (j == 0)
-            lo = hi = pos[j];
-        lo = rf_vec3_make(fminf(lo.x, pos[j].x), fminf(lo.y, pos[j].y), fminf(lo.z, pos[j].z));
-        hi = rf_vec3_make(fmaxf(hi.x, pos[j].x), fmaxf(hi.y, pos[j].y), fmaxf(hi.z, pos[j].z));
-    }
-    return fmaxf(hi.x - lo.x, fmaxf(hi.y - lo.y, hi.z - lo.z));
-}
-
-/*
- * The unit rule. BVH has no unit field, so the unit is guessed from the
- * rest pose's largest extent h (standing height, or the arm span of a
- * T-pose, which is about the same), in file units, taking a body to be
- * 0.5 to 3 m tall (children to tall adults, the extent of a T-pose):
- *   0.5 <= h < 3       metres
- *   15 <= h < 50       the CMU database's unit, 1/0.45 inch = 0.056444 m
- *                      (no other unit puts a body there; cmu_01_01
- *                      measures 26.1 units, its T-pose arm span: 1.47 m
- *                      between joint centres, less than the subject's
- *                      height, which adds soles and scalp)
- *   50 <= h < 300      centimetres
- *   500 <= h < 3000    millimetres
- *   anything else      centimetres, the most common unit of BVH exporters.
- */
-static double bvh_unit_rule(float h, const char **name)
-{
-    static const char *const names[4] = {"metres", "CMU (1/0.45 inch)", "centimetres",
-                                         "millimetres"};
-    int u = 2;
-    if (h >= 0.5f && h < 3.0f)
-        u = 0;
-    else if (h >= 15.0f && h < 50.0f)
-        u = 1;
-    else if (h >= 500.0f && h < 3000.0f)
-        u = 3;
-    if (name)
-        *name = names[u];
-    return u == 0 ? 1.0 : u == 1 ? 0.0254 / 0.45 : u == 2 ? 0.01 : 0.001;
-}
-
-double rf_bvh_unit_scale(const rf_bvh *bvh)
-{
-    return bvh_unit_rule(rf_bvh_rest_height(bvh), NULL);
-}
-
-/* ================================================================== */
-/* Take reader                                                         */
-/* ================================================================== */
-
-typedef struct {
-    rf_bvh doc;
-    float scale; /* metres per file unit */
-    size_t next; /* next frame */
-    rf_vec3 *pos;
-    rf_quat *rot;
-} bvh_reader;
-
-static int bvh_reader_next(void *impl, rf_frame *frame, rf_reader_stats *stats)
-{
-    bvh_reader *br = impl;
-    (void)stats;
-    if (br->next >= br->doc.frame_count)
-        return 0;
-    size_t f = br->next++;
-    rf_bvh_fk(&br->doc, f, br->pos, br->rot);
-    frame->t_us = (int64_t)llround((double)f * br->doc.frame_time * 1e6);
-    frame->flags |= RF_FRAME_BODY;
-    rf_body *b = rf_frame_add_body(frame, 1);
-    if (!b)
-        return rf_error_set(RF_EINVAL, NULL, 0, 0, "frame not initialized for BVH joints");
-    size_t n =
-        br->doc.joint_count < frame->joint_count_ ? br->doc.joint_count : frame->joint_count_;
-    for (size_t j = 0; j < n; j++) {
-        b->joints[j].pos = rf_vec3_scale(br->pos[j], br->scale);
-        b->joints[j].rot = br->rot[j];
-        b->joints[j].state = RF_TRACK_TRACKED;
-        b->joints[j].flags = RF_JOINT_HAS_ROT;
-    }
-    return 1;
-}
-
-static void bvh_reader_free(void *impl)
-{
-    bvh_reader *br = impl;
-    if (!br)
-        return;
-    rf_bvh_dispose(&br->doc);
-    free(br->pos);
-    free(br->rot);
-    free(br);
-}
-
-static const rf_reader_ops bvh_reader_ops = {bvh_reader_next, bvh_reader_free};
-
-/*
- * The whole file is parsed at open, so a lying `Frames:` count or a bad row
- * fails rf_reader_open with its line rather than a partial take; frames are
- * posed (FK) one at a time on rf_reader_next.
- */
-int rf_bvh_reader_open(rf_reader *r, FILE *fp, const char *path)
-{
-    bvh_source src;
-    size_t len = 0, end_sites = 0;
-    const char *unit_name = NULL;
-    int err;
-    bvh_reader *br = calloc(1, sizeof *br);
-    if (!br) {
-        fclose(fp);
-        return rf_error_set(RF_ENOMEM, path, 0, 0, "out of memory");
-    }
-    err = bvh_load(&src, fp, path);
-    fclose(fp);
-    if (err < 0)
-        goto done;
-    len = src.len;
-    err = rf_bvh_parse(&br->doc, src.text, src.len, path);
-    bvh_unload(&src);
-    if (err < 0)
-        goto done;
-    const rf_bvh *d = &br->doc;
-    if (d->joint_count > RF_MAX_JOINTS) {
-        err = rf_error_set(RF_EUNSUP, path, 0, 0,
-                           "%zu joints (End Sites included): a take holds at most %d",
-                           d->joint_count, RF_MAX_JOINTS);
-        goto done;
-    }
-    if (d->frame_count > 1 && !(d->frame_time > 0)) {
-        err = rf_error_set(RF_EINVAL, path, 0, 0, "Frame Time 0 with %zu frames", d->frame_count);
-        goto done;
-    }
-    if (d->frame_time > 0 && !(1.0 / d->frame_time < 100000.0)) {
-        err = rf_error_set(RF_ERANGE, path, 0, 0, "Frame Time %g: over 100000 frames a second",
-                           d->frame_time);
-        goto done;
-    }
-    br->pos = malloc(d->joint_count * sizeof *br->pos);
-    br->rot = malloc(d->joint_count * sizeof *br->rot);
-    if (!br->pos || !br->rot) {
-        err = rf_error_set(RF_ENOMEM, path, 0, 0, "out of memory");
-        goto done;
-    }
-    float height = rf_bvh_rest_height(d);
-    br->scale = (float)bvh_unit_rule(height, &unit_name);
-
-    rf_take_meta *m = &r->meta;
-    memset(m, 0, sizeof *m);
-    m->joint_set = RF_JOINTS_CUSTOM;
-    m->joint_count = d->joint_count;
-    m->face_set = RF_FACE_NONE;
-    m->nominal_fps = d->frame_time > 0 ? (float)(1.0 / d->frame_time) : 0.0f;
-    for (size_t j = 0; j < d->joint_count; j++) {
-        const rf_bvh_joint *jt = &d->joints[j];
-        /* Longer names are cut to the take's 47 bytes. */
-        size_t nl = strnlen(jt->name, sizeof m->joint_names[j] - 1);
-        memcpy(m->joint_names[j], jt->name, nl);
-        m->joint_names[j][nl] = '\0';
-        m->joint_parents[j] = (int16_t)jt->parent;
-        m->joint_offsets[j] = rf_vec3_scale(jt->offset, br->scale);
-        end_sites += jt->is_end_site != 0;
-    }
-    const char *base = strrchr(path, '/');
-    snprintf(m->source, sizeof m->source,
-             "BVH %.160s: %zu joints + %zu End Sites, %s (%.6g m a unit, rest height %.2f m)",
-             base ? base + 1 : path, d->joint_count - end_sites, end_sites, unit_name,
-             (double)br->scale, (double)(height * br->scale));
-    r->stats.bytes = len;
-    r->ops = &bvh_reader_ops;
-    r->impl = br;
-    br = NULL;
-done:
-    bvh_reader_free(br);
-    return err;
 }

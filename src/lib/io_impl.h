@@ -7,6 +7,7 @@
 
 #include <stdio.h>
 
+#include "reflecta/bvh.h"
 #include "reflecta/error.h"
 #include "reflecta/format.h"
 
@@ -73,6 +74,9 @@ int rf_ntu_reader_open(rf_reader *r, FILE *fp, const char *path);
 int rf_kcsv_reader_open(rf_reader *r, FILE *fp, const char *path);
 int rf_bvh_reader_open(rf_reader *r, FILE *fp, const char *path);
 int rf_llf_reader_open(rf_reader *r, FILE *fp, const char *path);
+/* bvh.c for bvh_take.c: parses the whole of fp (mapped or read; closed
+ * here); *bytes (may be NULL) gets the file's size. */
+int rf_bvh_parse_stream(rf_bvh *out, FILE *fp, const char *path, size_t *bytes);
 
 int rf_mocap_writer_open(rf_writer *w);
 int rf_legacy_writer_open(rf_writer *w);
