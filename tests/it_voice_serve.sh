@@ -44,6 +44,8 @@ serve_voice() {
     local client=$!
     live_pids+=("$client")
     if [ $clients = 2 ]; then
+        # tap connects once: not before the server listens.
+        wait_for "$d/$tag.log" "listening on" 10
         "$RF_BIN" tap "$sock" --timeout 30 >"$d/$tag.tap" 2>"$d/$tag.tap.err" &
         tap=$!
         live_pids+=("$tap")

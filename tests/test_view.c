@@ -2,12 +2,15 @@
  * test_view.c - the viewer, headless (EGL surfaceless, Mesa llvmpipe):
  * known poses rendered and the pixels checked (a figure, hands above the
  * head with the arms up, a single raised arm on the mirrored side), the
- * jaw opening the mouth, the images a server gets back, a take rendered
- * to video and a contact sheet, the PNG and Y4M writers, and map errors.
+ * jaw opening the mouth, visemes moving it (the table, the blend over
+ * time, the tracked face under it), the images a server gets back, a take
+ * rendered to video and a contact sheet, the PNG and Y4M writers, and map
+ * errors.
  *
  * Images are 320x180 to keep llvmpipe quick. Skips (77) when no GL 3.3
  * context can be had (no Mesa drivers installed).
  */
+#include <limits.h>
 #include <pthread.h>
 #include <stdint.h>
 #include <time.h>
@@ -16,6 +19,7 @@
 #include "reflecta/error.h"
 #include "reflecta/server.h"
 #include "reflecta/skeleton.h"
+#include "reflecta/speech.h"
 #include "reflecta/take.h"
 #include "reflecta/view.h"
 #include "test.h"
@@ -94,6 +98,45 @@ static long opaque_above(const uint8_t *px, int row, int x0, int x1)
         for (int x = x0; x < x1; x++)
             n += px[4 * (y * W + x) + 3] == 255;
     return n;
+}
+
+typedef struct {
+    long changed, sx, sy, upper;
+} pixel_diff;
+
+/* Pixels of a and b more than over apart (summed over B, G, R): how many,
+ * the sums of their coordinates and how many are in the upper half. */
+static pixel_diff image_diff_over(const uint8_t *a, const uint8_t *b, int over)
+{
+    pixel_diff d = {0, 0, 0, 0};
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            const uint8_t *p = &a[4 * (y * W + x)], *q = &b[4 * (y * W + x)];
+            if (abs(p[0] - q[0]) + abs(p[1] - q[1]) + abs(p[2] - q[2]) > over) {
+                d.changed++;
+                d.sx += x;
+                d.sy += y;
+                d.upper += y < H / 2;
+            }
+        }
+    return d;
+}
+
+static pixel_diff image_diff(const uint8_t *a, const uint8_t *b)
+{
+    return image_diff_over(a, b, 60);
+}
+
+/* The head fills the frame, centred; the change is a patch in the middle
+ * of its lower half (the mouth) and nothing above the middle. */
+static void check_mouth_change(pixel_diff d)
+{
+    CHECK(d.changed > 100);
+    if (d.changed) {
+        CHECK(labs(d.sx / d.changed - W / 2) < W / 12);
+        CHECK(d.sy / d.changed > H / 2 && d.sy / d.changed < H * 4 / 5);
+    }
+    CHECK(d.upper == 0);
 }
 
 static int view_open(rf_view **v, int mirror, const char *avatar, const char *camera)
@@ -194,26 +237,9 @@ static void face_jaw(const char *avatar)
     render_pose(v, &test_meta, &test_frame, POSE_T, 0.4f, test_px[1]); /* the calibrated max */
     render_pose(v, &test_meta, &test_frame, POSE_T, 0.0f, test_px[2]);
     box head = opaque_box(test_px[0]);
-    long changed = 0, sy = 0, sx = 0, upper = 0;
-    for (int y = 0; y < H; y++)
-        for (int x = 0; x < W; x++) {
-            const uint8_t *a = &test_px[0][4 * (y * W + x)], *b = &test_px[1][4 * (y * W + x)];
-            if (abs(a[0] - b[0]) + abs(a[1] - b[1]) + abs(a[2] - b[2]) > 60) {
-                changed++;
-                sx += x;
-                sy += y;
-                upper += y < H / 2;
-            }
-        }
-    /* The head fills the frame, centred; the open mouth darkens a patch
-     * in the middle of its lower half and nothing above the middle. */
     CHECK(head.bottom - head.top > H * 3 / 4);
-    CHECK(changed > 100);
-    if (changed) {
-        CHECK(labs(sx / changed - W / 2) < W / 12);
-        CHECK(sy / changed > H / 2 && sy / changed < H * 4 / 5);
-    }
-    CHECK(upper == 0);
+    /* The open mouth darkens a patch in the middle of the lower half. */
+    check_mouth_change(image_diff(test_px[0], test_px[1]));
     /* Closing it again gives the first image back. */
     CHECK(memcmp(test_px[0], test_px[2], sizeof test_px[0]) == 0);
     rf_view_free(v);
@@ -224,6 +250,191 @@ static void test_face_jaw(void)
 {
     face_jaw(NULL);
     face_jaw("figure");
+}
+
+/* ---- visemes ---- */
+
+#define MS 1000000LL /* nanoseconds */
+
+static void test_viseme_table(void)
+{
+    float row[RF_VISEME_COUNT][RF_VIEW_MOUTH_COUNT];
+    enum { JAW = RF_VIEW_MOUTH_JAW_OPEN };
+    for (int id = 0; id < RF_VISEME_COUNT; id++) {
+        for (int m = 0; m < RF_VIEW_MOUTH_COUNT; m++)
+            row[id][m] = -1.0f;
+        CHECK(rf_view_viseme_shape(row[id], id) == 0);
+        float sum = 0.0f;
+        int in_range = 1;
+        for (int m = 0; m < RF_VIEW_MOUTH_COUNT; m++) {
+            in_range &= row[id][m] >= 0.0f && row[id][m] <= 1.0f;
+            sum += row[id][m];
+        }
+        CHECK(in_range);
+        /* Silence is the rest; every sound has a shape of its own. */
+        if (id == RF_VISEME_SILENCE)
+            CHECK(sum == 0.0f);
+        else
+            CHECK(sum > 0.0f);
+    }
+    /* The open vowel opens the jaw most, and wide. */
+    CHECK(row[RF_VISEME_AA][JAW] >= 0.6f);
+    for (int id = 0; id < RF_VISEME_COUNT; id++)
+        if (id != RF_VISEME_AA)
+            CHECK(row[id][JAW] < row[RF_VISEME_AA][JAW]);
+    CHECK(row[RF_VISEME_AE_AX_AH][JAW] > row[RF_VISEME_Y_IY_IH_IX][JAW]);
+    /* p, b, m: the jaw shut, the lips pressed. */
+    CHECK(row[RF_VISEME_P_B_M][JAW] == 0.0f);
+    CHECK(row[RF_VISEME_P_B_M][RF_VIEW_MOUTH_CLOSE] >= 0.5f);
+    /* f, v: nearly shut, the lower lip under the teeth. */
+    CHECK(row[RF_VISEME_F_V][JAW] < 0.1f);
+    CHECK(row[RF_VISEME_F_V][RF_VIEW_MOUTH_LIP_BITE] >= 0.5f);
+    /* w, uw: rounded lips, little jaw; s: lips wide. */
+    CHECK(row[RF_VISEME_W_UW][RF_VIEW_MOUTH_PUCKER] >= 0.5f);
+    CHECK(row[RF_VISEME_W_UW][JAW] < 0.2f);
+    CHECK(row[RF_VISEME_S_Z][RF_VIEW_MOUTH_STRETCH] > 0.0f);
+    /* Ids outside 0..21: an error, out untouched. */
+    const int bad[] = {-1, RF_VISEME_COUNT, 1000, INT_MIN, INT_MAX};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        float out[RF_VIEW_MOUTH_COUNT];
+        for (int m = 0; m < RF_VIEW_MOUTH_COUNT; m++)
+            out[m] = 7.0f;
+        CHECK(rf_view_viseme_shape(out, bad[i]) == RF_EINVAL);
+        int kept = 1;
+        for (int m = 0; m < RF_VIEW_MOUTH_COUNT; m++)
+            kept &= out[m] == 7.0f;
+        CHECK(kept);
+    }
+    rf_error_clear();
+}
+
+static uint8_t vis_px[6][W * H * 4];
+
+/* Renders the avatar as the mouth is at time t (ns). */
+static void render_at(rf_view *v, int64_t t, uint8_t *px)
+{
+    rf_view_set_time(v, t);
+    CHECK(rf_view_render(v, px) == 0);
+}
+
+static int same_image(const uint8_t *a, const uint8_t *b)
+{
+    return memcmp(a, b, (size_t)W * H * 4) == 0;
+}
+
+/* Visemes on a built-in avatar, face framed, no tracked mouth: AA opens
+ * the mouth like the jaw does, p/b/m and f/v do not open it, and the blend
+ * eases in over 50 ms and back to rest 250 ms after the last viseme. */
+static void viseme_mouth(const char *avatar)
+{
+    rf_view *v = NULL;
+    REQUIRE(view_open(&v, 1, avatar, "face") == 0);
+    const int64_t t0 = 10000 * MS;
+    render_pose(v, &test_meta, &test_frame, POSE_T, 0.0f, vis_px[0]); /* at rest */
+    CHECK(rf_view_set_viseme(v, RF_VISEME_AA, t0) == 0);
+    render_at(v, t0 + 25 * MS, vis_px[1]);  /* half way */
+    render_at(v, t0 + 100 * MS, vis_px[2]); /* there */
+    pixel_diff aa = image_diff(vis_px[0], vis_px[2]);
+    printf("  %s: AA changes %ld mouth pixels\n", avatar ? avatar : "mannequin", aa.changed);
+    check_mouth_change(aa);
+    CHECK(!same_image(vis_px[1], vis_px[0]) && !same_image(vis_px[1], vis_px[2]));
+    render_at(v, t0 + 60 * MS, vis_px[1]); /* eased in by 50 ms */
+    CHECK(same_image(vis_px[1], vis_px[2]));
+    /* Another AA at 200 ms holds it open past the first one's 300 ms. */
+    CHECK(rf_view_set_viseme(v, RF_VISEME_AA, t0 + 200 * MS) == 0);
+    render_at(v, t0 + 400 * MS, vis_px[1]);
+    CHECK(same_image(vis_px[1], vis_px[2]));
+    /* 260 ms after it, closing; 300 ms after it, at rest. */
+    render_at(v, t0 + 460 * MS, vis_px[1]);
+    CHECK(!same_image(vis_px[1], vis_px[0]) && !same_image(vis_px[1], vis_px[2]));
+    render_at(v, t0 + 500 * MS, vis_px[1]);
+    CHECK(same_image(vis_px[1], vis_px[0]));
+    /* p/b/m and f/v keep the mouth about shut: a small part of AA's change. */
+    const int closed[] = {RF_VISEME_P_B_M, RF_VISEME_F_V};
+    for (int i = 0; i < 2; i++) {
+        int64_t t = t0 + (1000 + 1000 * i) * MS;
+        CHECK(rf_view_set_viseme(v, closed[i], t) == 0);
+        render_at(v, t + 100 * MS, vis_px[3]);
+        pixel_diff d = image_diff(vis_px[0], vis_px[3]);
+        printf("  %s: viseme %d changes %ld pixels\n", avatar ? avatar : "mannequin", closed[i],
+               d.changed);
+        CHECK(d.changed * 5 < aa.changed);
+        if (closed[i] == RF_VISEME_P_B_M)
+            CHECK(same_image(vis_px[0], vis_px[3])); /* the built-ins' closed mouth is the rest */
+    }
+    /* A viseme nobody looked at in time: seen late, the mouth is at rest. */
+    CHECK(rf_view_set_viseme(v, RF_VISEME_AA, t0 + 5000 * MS) == 0);
+    render_at(v, t0 + 9000 * MS, vis_px[1]);
+    CHECK(same_image(vis_px[1], vis_px[0]));
+    /* Ids outside 0..21 are refused and move nothing. */
+    CHECK(rf_view_set_viseme(v, RF_VISEME_COUNT, t0 + 9000 * MS) == RF_EINVAL);
+    CHECK(rf_view_set_viseme(v, -1, t0 + 9000 * MS) == RF_EINVAL);
+    CHECK(rf_view_set_viseme(v, INT_MAX, t0 + 9000 * MS) == RF_EINVAL);
+    rf_error_clear();
+    render_at(v, t0 + 9100 * MS, vis_px[1]);
+    CHECK(same_image(vis_px[1], vis_px[0]));
+    /* A time before the latest counts as the latest: no going back. */
+    render_at(v, t0, vis_px[1]);
+    CHECK(same_image(vis_px[1], vis_px[0]));
+    rf_view_free(v);
+}
+
+static void test_viseme_mouth(void)
+{
+    viseme_mouth(NULL);
+    viseme_mouth("figure");
+}
+
+/* A tracked face with the jaw open and the left eye closed: while the
+ * avatar speaks p/b/m the visemes have the mouth (shut) and the eye stays
+ * tracked; after the silence the tracked mouth is back. */
+static void viseme_over_face(const char *avatar)
+{
+    rf_view *v = NULL;
+    REQUIRE(view_open(&v, 1, avatar, "face") == 0);
+    const int64_t t0 = 1000 * MS;
+    make_frame(&test_frame, POSE_T, 0.0f);
+    test_frame.face.weights[RF_KF_LEFT_EYE_CLOSED] = 1.0f;
+    CHECK(rf_view_set_frame(v, &test_meta, &test_frame) == 0);
+    render_at(v, t0, vis_px[0]); /* eye closed, mouth shut */
+    make_frame(&test_frame, POSE_T, 0.0f);
+    CHECK(rf_view_set_frame(v, &test_meta, &test_frame) == 0);
+    render_at(v, t0, vis_px[1]); /* eye open, mouth shut */
+    pixel_diff eye = image_diff_over(vis_px[0], vis_px[1], 0);
+    printf("  %s: the closed eye changes %ld pixels, %ld in the upper half\n",
+           avatar ? avatar : "mannequin", eye.changed, eye.upper);
+    CHECK(eye.upper > 0); /* the eye shows */
+    make_frame(&test_frame, POSE_T, 0.4f);
+    test_frame.face.weights[RF_KF_LEFT_EYE_CLOSED] = 1.0f;
+    CHECK(rf_view_set_frame(v, &test_meta, &test_frame) == 0);
+    render_at(v, t0, vis_px[2]); /* eye closed, mouth open */
+    check_mouth_change(image_diff(vis_px[0], vis_px[2]));
+    /* Speaking: the tracked open mouth is shut by p/b/m, the eye stays
+     * closed, and new tracked frames do not take the mouth back. */
+    CHECK(rf_view_set_viseme(v, RF_VISEME_P_B_M, t0) == 0);
+    render_at(v, t0 + 100 * MS, vis_px[3]);
+    CHECK(same_image(vis_px[3], vis_px[0]));
+    CHECK(rf_view_set_frame(v, &test_meta, &test_frame) == 0);
+    render_at(v, t0 + 150 * MS, vis_px[3]);
+    CHECK(same_image(vis_px[3], vis_px[0]));
+    /* 300 ms after the viseme: the tracked face has the mouth again. */
+    render_at(v, t0 + 300 * MS, vis_px[3]);
+    CHECK(same_image(vis_px[3], vis_px[2]));
+    /* A reset drops a viseme under way with the tracked face. */
+    CHECK(rf_view_set_viseme(v, RF_VISEME_AA, t0 + 400 * MS) == 0);
+    render_at(v, t0 + 500 * MS, vis_px[3]);
+    rf_view_reset(v);
+    make_frame(&test_frame, POSE_T, 0.0f);
+    CHECK(rf_view_set_frame(v, &test_meta, &test_frame) == 0);
+    render_at(v, t0 + 510 * MS, vis_px[4]);
+    CHECK(same_image(vis_px[4], vis_px[1]));
+    rf_view_free(v);
+}
+
+static void test_viseme_over_face(void)
+{
+    viseme_over_face(NULL);
+    viseme_over_face("figure");
 }
 
 static void test_robot(void)
@@ -538,6 +749,9 @@ int main(void)
     RUN(test_poses_mirrored);
     RUN(test_poses_not_mirrored);
     RUN(test_face_jaw);
+    RUN(test_viseme_table);
+    RUN(test_viseme_mouth);
+    RUN(test_viseme_over_face);
     RUN(test_robot);
     RUN(test_map_errors);
     RUN(test_map_turn);

@@ -11,7 +11,8 @@
  * rotations are carried onto the avatar's bones through a bone-name map;
  * the avatar keeps its own proportions. Face frames go through the face
  * mapper (face.h: Kinect units to Mixamo shapes, ARKit as it is) to the
- * avatar's morph targets, left and right swapped when mirrored.
+ * avatar's morph targets, left and right swapped when mirrored. Visemes
+ * (the server's speech) take over the mouth while the avatar speaks.
  *
  * Images are BGRA, top-down, width * height * 4 bytes, alpha 255 on the
  * avatar and 0 on the background (the original's binary alpha).
@@ -90,8 +91,49 @@ void rf_view_size(const rf_view *v, int *width, int *height);
  * frame) or RF_ENOMEM; the pose is then kept as it was.
  */
 int rf_view_set_frame(rf_view *v, const rf_take_meta *meta, const rf_frame *frame);
-/* Back to the rest pose and a neutral face; the next body sets the root anew. */
+/* Back to the rest pose and a neutral face (the mouth at rest, no viseme
+ * held); the next body sets the root anew. */
 void rf_view_reset(rf_view *v);
+
+/* ---- speech: visemes move the mouth ---- */
+
+/*
+ * The mouth shapes a viseme is drawn with, each a weight 0..1 on face
+ * channels the avatar's morph rules may name (Mixamo / ARKit):
+ */
+typedef enum {
+    RF_VIEW_MOUTH_JAW_OPEN = 0, /* Jaw_Down / jawOpen */
+    RF_VIEW_MOUTH_PUCKER = 1,   /* lips forward, narrow: MouthNarrow_Left, _Right / mouthPucker */
+    RF_VIEW_MOUTH_FUNNEL = 2,   /* lips rounded open: UpperLipOut, LowerLipOut / mouthFunnel */
+    RF_VIEW_MOUTH_STRETCH = 3,  /* lips wide: mouthStretchLeft, mouthStretchRight */
+    RF_VIEW_MOUTH_CLOSE = 4,    /* lips pressed (p, b, m): mouthPressLeft, mouthPressRight */
+    RF_VIEW_MOUTH_LIP_BITE = 5, /* lower lip under the teeth (f, v): LowerLipIn / mouthRollLower */
+    RF_VIEW_MOUTH_UPPER_UP = 6, /* upper lip raised: UpperLipUp_Left, _Right / mouthUpperUp* */
+    RF_VIEW_MOUTH_TONGUE = 7,   /* the tongue shown: TongueUp / tongueOut */
+    RF_VIEW_MOUTH_COUNT = 8
+} rf_view_mouth;
+
+/*
+ * The mouth shape of a SAPI viseme id (speech.h, 0 silence ... 21 p/b/m):
+ * writes RF_VIEW_MOUTH_COUNT weights 0..1 to out and returns 0; silence is
+ * all zeros. RF_EINVAL for an id outside 0..21 (out untouched).
+ */
+int rf_view_viseme_shape(float out[RF_VIEW_MOUTH_COUNT], int viseme);
+
+/*
+ * A viseme heard at t_ns (nanoseconds on any one clock, CLOCK_MONOTONIC in
+ * the live viewer) becomes the mouth's target: from t_ns the mouth eases
+ * to its shape over 50 ms, and back to rest 250 ms after the last viseme
+ * (so 300 ms after it, it is at rest). While visemes hold the mouth, they
+ * replace the tracked face on the morph targets the mouth channels drive;
+ * the rest of the face (eyes, brows, smiles) stays tracked, and after the
+ * rest the tracked mouth is back. The mouth moves as rf_view_set_time
+ * advances the clock; a time before the latest seen counts as the latest.
+ * Returns 0, or RF_EINVAL for an id outside 0..21 (ignored).
+ */
+int rf_view_set_viseme(rf_view *v, int viseme, int64_t t_ns);
+/* Advances the mouth's blend to t_ns (the clock of rf_view_set_viseme). */
+void rf_view_set_time(rf_view *v, int64_t t_ns);
 
 /*
  * A camera command, the original's spoken words: "body" and "face" frame
@@ -129,6 +171,8 @@ typedef struct {
     uint64_t received;    /* frame messages received */
     uint64_t pose_errors; /* frames that could not be posed (the first is reported) */
     uint64_t rendered;    /* images rendered and sent */
+    uint64_t visemes;     /* Viseme messages applied to the mouth */
+    uint64_t speaking;    /* images rendered with the mouth on visemes */
     double seconds;       /* from the first image to the last */
     double render_ms;     /* mean time to render and read back one image */
     double send_ms;       /* mean time to send one image */
@@ -141,10 +185,12 @@ void rf_view_run_options_init(rf_view_run_options *run);
  * from every frame and renders at opt->fps (or once per frame received
  * when it is 0), sending every image back on the frames channel with the
  * time of the frame it shows. A frame that cannot be posed is counted and
- * the first such failure printed on stderr; the stream goes on. Runs until
- * the server closes (0), a stop condition of run (0), the window is closed
- * (0) or an error (<0). stats may be NULL. Not thread-safe: one live
- * viewer a process at a time.
+ * the first such failure printed on stderr; the stream goes on. Viseme
+ * messages move the mouth (rf_view_set_viseme at their arrival time),
+ * VoiceCommand camera words move the camera; with run->verbose a last
+ * status line counts the visemes too. Runs until the server closes (0), a
+ * stop condition of run (0), the window is closed (0) or an error (<0).
+ * stats may be NULL. Not thread-safe: one live viewer a process at a time.
  */
 int rf_view_run(const rf_view_options *opt, const rf_view_run_options *run,
                 rf_view_run_stats *stats);

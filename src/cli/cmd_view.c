@@ -191,5 +191,8 @@ int cmd_view(int argc, char **argv)
                (unsigned long long)st.received, (unsigned long long)st.rendered, opt.width,
                opt.height, st.seconds > 0 ? (double)(st.rendered - 1) / st.seconds : 0.0,
                st.render_ms, st.send_ms);
+    if (!quiet && st.visemes)
+        printf("view: %llu visemes, %llu images with the mouth speaking\n",
+               (unsigned long long)st.visemes, (unsigned long long)st.speaking);
     return CLI_OK;
 }

@@ -34,6 +34,17 @@ static void live_warn(int *warned, const char *what)
     *warned = 1;
 }
 
+/* The verbose status line. */
+static void live_status(const rf_view_run_stats *st, int64_t render_ns, const char *when)
+{
+    fprintf(stderr,
+            "reflecta view: %s%llu frames in, %llu images out, %.1f ms render, %llu visemes, "
+            "%llu images speaking\n",
+            when, (unsigned long long)st->received, (unsigned long long)st->rendered,
+            st->rendered ? (double)render_ns / 1e6 / (double)st->rendered : 0.0,
+            (unsigned long long)st->visemes, (unsigned long long)st->speaking);
+}
+
 int rf_view_run(const rf_view_options *opt, const rf_view_run_options *run,
                 rf_view_run_stats *stats)
 {
@@ -95,6 +106,13 @@ int rf_view_run(const rf_view_options *opt, const rf_view_run_options *run,
                 }
                 shown_t_us = ev.frame->t_us;
                 fresh = 1;
+            } else if (ev.msg.kind == RF_MSG_OTHER && ev.msg.legacy_type == 0) {
+                /* A viseme of the server's speech, sent when it is due: the
+                 * mouth takes it from when it came. */
+                if (rf_view_set_viseme(v, ev.msg.viseme, ev.recv_mono_ns) == 0)
+                    st.visemes++;
+                else
+                    rf_error_clear();
             } else if (ev.msg.kind == RF_MSG_OTHER && ev.msg.legacy_type == 1 &&
                        ev.msg.voice_command[0]) {
                 /* A spoken camera word ("body", "face", "forward", ...); other
@@ -120,13 +138,21 @@ int rf_view_run(const rf_view_options *opt, const rf_view_run_options *run,
         if (period ? now < next : !fresh)
             continue;
         int64_t t0 = rf_mono_ns();
+        rf_view_set_time(v, t0);
+        if (mouth_active(&v->mouth))
+            st.speaking++;
         if ((err = rf_view_render(v, px)) < 0)
             break;
         int64_t t1 = rf_mono_ns();
         rf_image_header h = {(uint32_t)opt->width, (uint32_t)opt->height, RF_PIX_BGRA8, st.rendered,
                              shown_t_us};
-        if ((err = rf_client_send_image(c, &h, px, run->send_timeout_ms)) < 0)
+        if ((err = rf_client_send_image(c, &h, px, run->send_timeout_ms)) < 0) {
+            if (err == RF_ECLOSED) { /* the server closed as we sent: the end */
+                rf_error_clear();
+                err = 0;
+            }
             break;
+        }
         int64_t t2 = rf_mono_ns();
         render_ns += t1 - t0;
         send_ns += t2 - t1;
@@ -141,9 +167,7 @@ int rf_view_run(const rf_view_options *opt, const rf_view_run_options *run,
                 next = t2 + period; /* fell behind: do not try to catch up */
         }
         if (run->verbose && t2 >= status_at) {
-            fprintf(stderr, "reflecta view: %llu frames in, %llu images out, %.1f ms render\n",
-                    (unsigned long long)st.received, (unsigned long long)st.rendered,
-                    (double)render_ns / 1e6 / (double)st.rendered);
+            live_status(&st, render_ns, "");
             status_at = t2 + 5000000000LL;
         }
         if (run->frames && st.rendered >= run->frames)
@@ -154,6 +178,8 @@ int rf_view_run(const rf_view_options *opt, const rf_view_run_options *run,
         if (e < 0 && err == 0)
             err = e;
     }
+    if (run->verbose)
+        live_status(&st, render_ns, "done, ");
     if (st.rendered) {
         st.seconds = (double)(last - first) / 1e9;
         st.render_ms = (double)render_ns / 1e6 / (double)st.rendered;

@@ -168,6 +168,9 @@ int rf_view_create(rf_view **out, const rf_view_options *opt)
     if ((err = rf_frame_init(&v->face_frame, 1)) < 0)
         goto fail;
     v->have_face_frame = 1;
+    mouth_init(&v->mouth);
+    if ((err = mouth_links(&v->mouth_links, &v->mouth_link_count, &v->av)) < 0)
+        goto fail;
     int want = opt->mode == RF_VIEW_HEADLESS ? 0 : opt->mode == RF_VIEW_WINDOW ? 1 : -1;
     if ((err = gl_open(&v->gl, opt->width, opt->height, want, "reflecta view")) < 0)
         goto fail;
@@ -195,6 +198,7 @@ void rf_view_free(rf_view *v)
         rf_frame_dispose(&v->face_frame);
     rf_face_mapper_free(v->mapper);
     free(v->links);
+    free(v->mouth_links);
     free(v->avatar_path);
     free(v->map_path);
     free(v);
@@ -333,6 +337,42 @@ static int view_face_prepare(rf_view *v, const rf_take_meta *meta)
     return 0;
 }
 
+/*
+ * The morph weights from the last face sample (tracked: each target the
+ * largest of its links) with the speaking mouth over it: a target a mouth
+ * channel drives goes from its tracked weight to the visemes' as the
+ * overlay goes from 0 to 1.
+ */
+static void view_face_apply(rf_view *v)
+{
+    const float *w = v->face_frame.face.weights;
+    for (size_t i = 0; i < v->av.mesh_count; i++)
+        for (size_t k = 0; k < v->av.meshes[i].morph_count; k++)
+            v->av.meshes[i].morph_weight[k] = 0.0f;
+    for (size_t l = 0; v->tracked && l < v->link_count; l++) {
+        const view_link *ln = &v->links[l];
+        float x = w[ln->channel] * v->face_unit * ln->gain;
+        x = isfinite(x) ? fminf(fmaxf(x, 0.0f), 1.0f) : 0.0f;
+        float *mw = &v->av.meshes[ln->mesh].morph_weight[ln->morph];
+        *mw = fmaxf(*mw, x);
+    }
+    float overlay = v->mouth.now[RF_VIEW_MOUTH_COUNT];
+    for (size_t l = 0; overlay > 0.0f && l < v->mouth_link_count;) {
+        size_t mesh = v->mouth_links[l].mesh, morph = v->mouth_links[l].morph;
+        float s = 0.0f;
+        for (; l < v->mouth_link_count && v->mouth_links[l].mesh == mesh &&
+               v->mouth_links[l].morph == morph;
+             l++)
+            s = fmaxf(s, v->mouth.now[v->mouth_links[l].channel] * v->mouth_links[l].gain);
+        s = isfinite(s) ? fminf(fmaxf(s, 0.0f), 1.0f) : 0.0f;
+        float *mw = &v->av.meshes[mesh].morph_weight[morph];
+        *mw += (s - *mw) * overlay;
+    }
+    for (size_t i = 0; i < v->av.mesh_count; i++)
+        if (v->av.meshes[i].morph_count)
+            avatar_mesh_morph(&v->av.meshes[i]);
+}
+
 int view_set_face(rf_view *v, const rf_take_meta *meta, const rf_face *face)
 {
     int err;
@@ -345,21 +385,25 @@ int view_set_face(rf_view *v, const rf_take_meta *meta, const rf_face *face)
     v->face_frame.face = *face;
     if (v->mapper)
         rf_face_mapper_apply(v->mapper, &v->face_frame);
-    const float *w = v->face_frame.face.weights;
-    for (size_t i = 0; i < v->av.mesh_count; i++)
-        for (size_t k = 0; k < v->av.meshes[i].morph_count; k++)
-            v->av.meshes[i].morph_weight[k] = 0.0f;
-    for (size_t l = 0; l < v->link_count; l++) {
-        const view_link *ln = &v->links[l];
-        float x = w[ln->channel] * v->face_unit * ln->gain;
-        x = isfinite(x) ? fminf(fmaxf(x, 0.0f), 1.0f) : 0.0f;
-        float *mw = &v->av.meshes[ln->mesh].morph_weight[ln->morph];
-        *mw = fmaxf(*mw, x);
-    }
-    for (size_t i = 0; i < v->av.mesh_count; i++)
-        if (v->av.meshes[i].morph_count)
-            avatar_mesh_morph(&v->av.meshes[i]);
+    v->tracked = 1;
+    view_face_apply(v);
     return 0;
+}
+
+int rf_view_set_viseme(rf_view *v, int viseme, int64_t t_ns)
+{
+    int moved = mouth_viseme(&v->mouth, viseme, t_ns);
+    if (moved < 0)
+        return moved;
+    if (moved) /* the blend went on to t_ns first (an earlier viseme's rest) */
+        view_face_apply(v);
+    return 0;
+}
+
+void rf_view_set_time(rf_view *v, int64_t t_ns)
+{
+    if (mouth_advance(&v->mouth, t_ns))
+        view_face_apply(v);
 }
 
 int rf_view_set_frame(rf_view *v, const rf_take_meta *meta, const rf_frame *frame)
@@ -378,14 +422,9 @@ void rf_view_reset(rf_view *v)
     v->posed = 0;
     v->root_delta = rf_vec3_make(0, 0, 0);
     poser_apply(&v->poser, &v->av, NULL, v->root_delta);
-    for (size_t i = 0; i < v->av.mesh_count; i++) {
-        av_mesh *m = &v->av.meshes[i];
-        if (!m->morph_count)
-            continue;
-        for (size_t k = 0; k < m->morph_count; k++)
-            m->morph_weight[k] = 0.0f;
-        avatar_mesh_morph(m);
-    }
+    v->tracked = 0;
+    mouth_init(&v->mouth);
+    view_face_apply(v);
 }
 
 /* ---- drawing ---- */

@@ -1,6 +1,7 @@
 /*
  * view_impl.h - internal: the rf_view object, shared by view.c (posing,
- * face, camera, drawing) and live.c (the live loop, takes).
+ * face, camera, drawing), viseme.c (the speaking mouth) and live.c (the
+ * live loop, takes).
  */
 #ifndef REFLECTA_VIEW_IMPL_H
 #define REFLECTA_VIEW_IMPL_H
@@ -17,6 +18,20 @@ typedef struct {
     int channel;
     float gain;
 } view_link;
+
+/* The speaking mouth's blend (viseme.c): the mouth shapes' weights, then
+ * the overlay (0: the tracked face has the mouth, 1: the visemes have it).
+ * Times are nanoseconds on the clock of rf_view_set_viseme. */
+#define VIEW_MOUTH_SLOTS (RF_VIEW_MOUTH_COUNT + 1)
+typedef struct {
+    float from[VIEW_MOUTH_SLOTS], to[VIEW_MOUTH_SLOTS]; /* the ease under way */
+    float now[VIEW_MOUTH_SLOTS];                        /* at clock_ns */
+    int64_t ramp_ns;                                    /* when the ease began */
+    int64_t last_ns;                                    /* when the last viseme came */
+    int64_t clock_ns;                                   /* the latest time seen */
+    int clocked;                                        /* clock_ns is set */
+    int speaking;                                       /* a viseme holds the mouth */
+} view_mouth;
 
 struct rf_view {
     rf_view_options opt; /* strings owned below; camera and calibration not kept */
@@ -43,8 +58,13 @@ struct rf_view {
     float face_unit; /* mapped weight to 0..1 */
     view_link *links;
     size_t link_count;
-    rf_frame face_frame;
+    rf_frame face_frame; /* the last face sample, mapped */
     int have_face_frame;
+    int tracked; /* face_frame holds a sample for the links */
+    /* the speaking mouth */
+    view_mouth mouth;
+    view_link *mouth_links; /* channel: an rf_view_mouth shape; grouped by morph */
+    size_t mouth_link_count;
     /* the camera */
     rf_vec3 cam_target;
     float cam_dist, cam_step;
@@ -55,5 +75,20 @@ struct rf_view {
 void view_pose_rig(rf_view *v, const rf_rig *rig, const rf_pose *pose, float performer_scale);
 /* Drives the morph targets from one face sample of a stream with meta. */
 int view_set_face(rf_view *v, const rf_take_meta *meta, const rf_face *face);
+
+/* ---- viseme.c ---- */
+
+/* Links from the avatar's morph rules whose source is a mouth channel to
+ * their targets, grouped by target; *out is the caller's to free. */
+int mouth_links(view_link **out, size_t *count, const avatar *av);
+void mouth_init(view_mouth *m);
+/* Takes viseme as the target from t_ns (advancing the blend to t_ns
+ * first): 1 when that moved m->now, 0, or RF_EINVAL outside 0..21 (m
+ * untouched). */
+int mouth_viseme(view_mouth *m, int viseme, int64_t t_ns);
+/* Advances the blend to t_ns; 1 when m->now changed. */
+int mouth_advance(view_mouth *m, int64_t t_ns);
+/* 1 while visemes have some of the mouth. */
+int mouth_active(const view_mouth *m);
 
 #endif

@@ -9,6 +9,7 @@
  *             GPU linear blend skinning, read-back
  *   image.c   PNG and YUV4MPEG2 files, the contact sheet
  *   view.c    rf_view (view.h): camera, face mapping, the live loop, takes
+ *   viseme.c  the speaking mouth: visemes as mouth shapes, their blend
  */
 #ifndef REFLECTA_VIEWER_H
 #define REFLECTA_VIEWER_H
