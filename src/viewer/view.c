@@ -199,6 +199,7 @@ void rf_view_free(rf_view *v)
     rf_face_mapper_free(v->mapper);
     free(v->links);
     free(v->mouth_links);
+    rf_live_solver_free(v->live);
     free(v->avatar_path);
     free(v->map_path);
     free(v);
@@ -237,30 +238,24 @@ void view_pose_rig(rf_view *v, const rf_rig *rig, const rf_pose *pose, float per
     poser_apply(&v->poser, &v->av, v->world, v->root_delta);
 }
 
-/* Solves one frame's body on its own (a take of one sample): the live path. */
+/* The live path: the frame's first tracked body through the live bone
+ * solve (solve_live.h: bone lengths from the performer's first seconds,
+ * held; untracked bones held from the frames before). */
 static int view_set_body(rf_view *v, const rf_take_meta *meta, const rf_frame *frame)
 {
-    int b = rf_frame_first_tracked_body(frame);
-    if (b < 0 || meta->joint_set != RF_JOINTS_KINECT2)
+    if (rf_frame_first_tracked_body(frame) < 0 || meta->joint_set != RF_JOINTS_KINECT2)
         return 0;
-    rf_take take;
-    rf_motion m;
     int err;
-    if ((err = rf_take_init(&take, meta)) < 0)
+    if (!v->live && (err = rf_live_solver_create(&v->live, meta, "mecanim", &v->solve)) < 0)
         return err;
-    if ((err = rf_take_append(&take, frame)) < 0)
-        goto done;
-    if ((err = rf_solve_body(&m, &take, frame->bodies[b].id, "mecanim", &v->solve)) < 0)
-        goto done;
-    if (m.count > 0 && m.rig.count == v->rig.count) {
-        rf_pose pose;
-        rf_motion_pose(&m, 0, &pose);
-        view_pose_rig(v, &m.rig, &pose, m.scale);
-    }
-    rf_motion_dispose(&m);
-done:
-    rf_take_dispose(&take);
-    return err;
+    rf_pose pose;
+    int rc = rf_live_solver_update(v->live, frame, 0, &pose);
+    if (rc <= 0)
+        return rc;
+    const rf_rig *rig = rf_live_solver_rig(v->live);
+    if (rig->count == v->rig.count)
+        view_pose_rig(v, rig, &pose, rf_live_solver_scale(v->live));
+    return 0;
 }
 
 /* ---- face ---- */
@@ -418,6 +413,8 @@ int rf_view_set_frame(rf_view *v, const rf_take_meta *meta, const rf_frame *fram
 
 void rf_view_reset(rf_view *v)
 {
+    if (v->live)
+        rf_live_solver_reset(v->live);
     v->has_ref = 0;
     v->posed = 0;
     v->root_delta = rf_vec3_make(0, 0, 0);

@@ -10,6 +10,7 @@
 
 #include "reflecta/face.h"
 #include "reflecta/solve.h"
+#include "reflecta/solve_live.h"
 #include "reflecta/view.h"
 
 /* A face channel driving a morph target of a mesh. */
@@ -46,6 +47,7 @@ struct rf_view {
     float hip_height; /* the avatar's, its units */
     /* the body */
     rf_solve_options solve;
+    rf_live_solver *live; /* the live path's bone solve, made at the first body */
     rf_calibration cal;
     rf_quat world[RF_MAX_JOINTS]; /* the rig's posed world rotations */
     int posed;
