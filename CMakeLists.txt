@@ -104,12 +104,14 @@ if(ALSA_FOUND)
   target_link_libraries(reflecta PUBLIC PkgConfig::ALSA)
   target_compile_definitions(reflecta PRIVATE RF_HAVE_ALSA=1)
 endif()
+# SDL2: the server's window of rendered images (serve --window); the viewer's window too.
+pkg_check_modules(SDL2 REQUIRED IMPORTED_TARGET sdl2)
+target_link_libraries(reflecta PRIVATE PkgConfig::SDL2)
 set_target_properties(reflecta PROPERTIES OUTPUT_NAME reflecta)
 
 # ---- the viewer (reflecta view): SDL2 window or EGL surfaceless, OpenGL 3.3 core ----
 file(GLOB RF_VIEW_SRCS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/viewer/*.c)
 if(RF_VIEW_SRCS)
-  pkg_check_modules(SDL2 REQUIRED IMPORTED_TARGET sdl2)
   pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
   pkg_check_modules(OPENGL REQUIRED IMPORTED_TARGET opengl)
   pkg_check_modules(ASSIMP REQUIRED IMPORTED_TARGET assimp)

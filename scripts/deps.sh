@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs exactly the missing Debian/Ubuntu packages Reflecta needs.
 #   scripts/deps.sh          build dependencies
-#   scripts/deps.sh --test   build + test peers (protoc, assimp, Blender, ...)
+#   scripts/deps.sh --test   build + test peers (protoc, assimp, Xvfb, ...)
+#   scripts/deps.sh --heavy  the test peers and Blender
 # Idempotent: installs nothing when everything is present. Uses sudo when
 # not root. Exits non-zero with a message when packages are missing and
 # cannot be installed.
@@ -14,7 +15,8 @@ build_pkgs=(build-essential cmake pkg-config
     libsdl2-dev libegl-dev libgl-dev libopengl-dev libgl1-mesa-dri libegl-mesa0
     libassimp-dev zlib1g-dev)
 test_pkgs=(protobuf-compiler python3 python3-yaml clang-format
-    assimp-utils liblo-tools espeak-ng sox nodejs npm python3-numpy)
+    assimp-utils liblo-tools espeak-ng sox nodejs npm python3-numpy
+    xvfb x11-apps xdotool)
 want=("${build_pkgs[@]}")
 case "${1:-}" in
 --test) want+=("${test_pkgs[@]}") ;;

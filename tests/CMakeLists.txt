@@ -1,4 +1,6 @@
 # Unit tests: every tests/test_<module>.c is one executable and one ctest.
+# Tests run without a display (DISPLAY and WAYLAND_DISPLAY empty), so that
+# no window opens on a desktop; it_live_window starts an Xvfb of its own.
 file(GLOB RF_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
 foreach(src ${RF_TESTS})
   get_filename_component(name ${src} NAME_WE)
@@ -8,7 +10,7 @@ foreach(src ${RF_TESTS})
   target_link_libraries(${name} PRIVATE reflecta)
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES
-    ENVIRONMENT "RF_TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/data;RF_SHARED_DATA=${CMAKE_SOURCE_DIR}/../shared/data;RF_BIN=${CMAKE_BINARY_DIR}/reflecta;RF_PROTO_DIR=${CMAKE_SOURCE_DIR}/proto;RF_TMP=${CMAKE_BINARY_DIR}/tmp"
+    ENVIRONMENT "RF_TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/data;RF_SHARED_DATA=${CMAKE_SOURCE_DIR}/../shared/data;RF_BIN=${CMAKE_BINARY_DIR}/reflecta;RF_PROTO_DIR=${CMAKE_SOURCE_DIR}/proto;RF_TMP=${CMAKE_BINARY_DIR}/tmp;DISPLAY=;WAYLAND_DISPLAY="
     SKIP_RETURN_CODE 77 TIMEOUT 300)
 endforeach()
 
@@ -18,7 +20,7 @@ foreach(src ${RF_ITESTS})
   get_filename_component(name ${src} NAME_WE)
   add_test(NAME ${name} COMMAND bash ${src})
   set_tests_properties(${name} PROPERTIES
-    ENVIRONMENT "RF_TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/data;RF_SHARED_DATA=${CMAKE_SOURCE_DIR}/../shared/data;RF_BIN=${CMAKE_BINARY_DIR}/reflecta;RF_PROTO_DIR=${CMAKE_SOURCE_DIR}/proto;RF_TMP=${CMAKE_BINARY_DIR}/tmp;RF_SRC=${CMAKE_SOURCE_DIR}"
+    ENVIRONMENT "RF_TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/data;RF_SHARED_DATA=${CMAKE_SOURCE_DIR}/../shared/data;RF_BIN=${CMAKE_BINARY_DIR}/reflecta;RF_PROTO_DIR=${CMAKE_SOURCE_DIR}/proto;RF_TMP=${CMAKE_BINARY_DIR}/tmp;DISPLAY=;WAYLAND_DISPLAY=;RF_SRC=${CMAKE_SOURCE_DIR}"
     SKIP_RETURN_CODE 77 TIMEOUT 600)
 endforeach()
 

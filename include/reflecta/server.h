@@ -9,7 +9,10 @@
  * as far as the client takes it. A slow or stalled client loses its oldest
  * messages (counted) and never delays the source, the other clients or the
  * recording. Rendered images from clients are converted and written to the
- * .y4m file by a second thread, so a slow disk never stalls the loop.
+ * .y4m file by a second thread, so a slow disk never stalls the loop, and
+ * shown in an SDL2 window by a thread of its own (the latest image; one
+ * arriving while the last still waits replaces it). Closing the window,
+ * or Escape or q in it, stops the server.
  *
  * With voice, spoken commands (voice.h) are heard on a thread of their own
  * and reach the loop through a pipe it polls: "start recording", "stop
@@ -36,6 +39,9 @@ typedef struct {
     const char *record_path; /* record from the first frame */
     const char *record_dir;  /* directory for recordings a client names (default ".") */
     const char *frames_out;  /* write rendered images here (.y4m) */
+    const char *window;      /* show them: "auto" (NULL: the default) when $DISPLAY or
+                                $WAYLAND_DISPLAY is set, and without one when the display
+                                refuses; "on" (rf_server_create fails without); "off" */
     const char *vmc_out;     /* send VMC bundles to HOST:PORT */
     const char *filter;      /* filter chain spec (filter.h), NULL or "" for none */
     double duration_s;       /* stop when the frames span this long (source time), 0: never */
@@ -71,17 +77,19 @@ typedef struct {
     uint64_t source_errors; /* source failures (each reported) */
     uint64_t images;        /* rendered images received */
     uint64_t image_bytes;
-    uint64_t images_written; /* images written to frames_out */
-    uint64_t images_dropped; /* images not written (writer busy, size change) */
-    double image_fps;        /* rendered fps over the last seconds */
+    uint64_t images_written;   /* images written to frames_out */
+    uint64_t images_dropped;   /* images not written (writer busy, size change) */
+    uint64_t images_shown;     /* images presented in the window */
+    uint64_t images_not_shown; /* images replaced before the window took them, or refused */
+    double image_fps;          /* rendered fps over the last seconds */
     uint64_t vmc_bundles;
     uint64_t voice_commands; /* spoken commands accepted */
     uint64_t voice_rejected; /* utterances that were no command */
     uint64_t visemes;        /* Viseme messages sent */
 } rf_server_stats;
 
-/* Defaults: the default address, queue 64, retry 2 s, log stderr, no
- * voice (threshold 0.5 when turned on). */
+/* Defaults: the default address, queue 64, retry 2 s, log stderr, window
+ * "auto", no voice (threshold 0.5 when turned on). */
 void rf_server_options_init(rf_server_options *opt);
 
 /*
@@ -89,8 +97,8 @@ void rf_server_options_init(rf_server_options *opt);
  * source that fails to open is reported and retried while the server runs;
  * a bad option, listen address, filter, VMC target or record path fails
  * here, and so do voice files, the voice model or microphone, and the
- * speech engine when voice or speak is on. On success *out owns everything
- * (rf_server_free).
+ * speech engine when voice or speak is on, and a window that cannot open
+ * when window is "on". On success *out owns everything (rf_server_free).
  */
 int rf_server_create(rf_server **out, const char *source_spec, const rf_server_options *opt);
 

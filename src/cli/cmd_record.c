@@ -1,7 +1,7 @@
 /*
  * cmd_record.c - `reflecta record --source SPEC -o FILE`: the headless
- * form of serve --record: no clients unless asked, no keys, stop at a
- * duration, a frame count, silence, or the end of a replay.
+ * form of serve --record: no clients unless asked, no keys, no window,
+ * stop at a duration, a frame count, silence, or the end of a replay.
  */
 #include <signal.h>
 #include <stdio.h>
@@ -60,6 +60,7 @@ int cmd_record(int argc, char **argv)
     const char *source = NULL;
     double v;
     opt.listen = "none";
+    opt.window = "off"; /* headless: no window even with a display */
     opt.stop_at_end = 1;
     opt.require_source = 1;
     for (int i = 1; i < argc; i++) {

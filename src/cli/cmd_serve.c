@@ -1,7 +1,7 @@
 /*
  * cmd_serve.c - `reflecta serve`: the live loop (source -> filters ->
- * clients), recording on demand, VMC output, rendered frames back, and
- * spoken commands with spoken answers.
+ * clients), recording on demand, VMC output, rendered frames back (to a
+ * .y4m and a window), and spoken commands with spoken answers.
  */
 #include <signal.h>
 #include <stdio.h>
@@ -43,6 +43,11 @@ void cmd_serve_help(void)
            "  --record FILE       record from the first frame (.mocap is crash-safe)\n"
            "  --record-dir DIR    where recordings started by key or client go (default .)\n"
            "  --frames-out FILE   write the rendered frames clients send (.y4m)\n"
+           "  --window MODE       show the latest rendered frame in a window, titled with\n"
+           "                      the client, its size and rendered fps: auto (default: when\n"
+           "                      $DISPLAY or $WAYLAND_DISPLAY is set; without a window when\n"
+           "                      the display refuses), on (fail without one), off. Closing\n"
+           "                      it, or Escape or q in it, stops the server\n"
            "  --vmc-out HOST:PORT send VMC protocol bundles (receivers use port 39539)\n"
            "  --filter SPEC       filter chain for clients and VMC (default: live; none: raw;\n"
            "                      'reflecta filters' lists the stages); recordings keep the\n"
@@ -108,13 +113,13 @@ int cmd_serve(int argc, char **argv)
         const char *next = i + 1 < argc ? argv[i + 1] : NULL;
         if (strcmp(a, "--source") == 0 || strcmp(a, "--listen") == 0 || strcmp(a, "--token") == 0 ||
             strcmp(a, "--record") == 0 || strcmp(a, "--record-dir") == 0 ||
-            strcmp(a, "--frames-out") == 0 || strcmp(a, "--vmc-out") == 0 ||
-            strcmp(a, "--filter") == 0 || strcmp(a, "--queue") == 0 ||
-            strcmp(a, "--duration") == 0 || strcmp(a, "--frames") == 0 ||
-            strcmp(a, "--idle-stop") == 0 || strcmp(a, "--timeout") == 0 ||
-            strcmp(a, "--wait-clients") == 0 || strcmp(a, "--voice-file") == 0 ||
-            strcmp(a, "--voice-device") == 0 || strcmp(a, "--voice-threshold") == 0 ||
-            strcmp(a, "--speak-device") == 0) {
+            strcmp(a, "--frames-out") == 0 || strcmp(a, "--window") == 0 ||
+            strcmp(a, "--vmc-out") == 0 || strcmp(a, "--filter") == 0 ||
+            strcmp(a, "--queue") == 0 || strcmp(a, "--duration") == 0 ||
+            strcmp(a, "--frames") == 0 || strcmp(a, "--idle-stop") == 0 ||
+            strcmp(a, "--timeout") == 0 || strcmp(a, "--wait-clients") == 0 ||
+            strcmp(a, "--voice-file") == 0 || strcmp(a, "--voice-device") == 0 ||
+            strcmp(a, "--voice-threshold") == 0 || strcmp(a, "--speak-device") == 0) {
             if (!next)
                 return cli_usage_error("serve", "%s needs a value", a);
             i++;
@@ -130,7 +135,12 @@ int cmd_serve(int argc, char **argv)
                 opt.record_dir = next;
             else if (strcmp(a, "--frames-out") == 0)
                 opt.frames_out = next;
-            else if (strcmp(a, "--vmc-out") == 0)
+            else if (strcmp(a, "--window") == 0) {
+                if (strcmp(next, "auto") != 0 && strcmp(next, "on") != 0 &&
+                    strcmp(next, "off") != 0)
+                    return cli_usage_error("serve", "--window is auto, on or off, not '%s'", next);
+                opt.window = next;
+            } else if (strcmp(a, "--vmc-out") == 0)
                 opt.vmc_out = next;
             else if (strcmp(a, "--filter") == 0)
                 opt.filter = next;

@@ -2,11 +2,13 @@
  * server.c - the live loop: source -> filter chain -> clients, recording,
  * VMC output, rendered images back from clients.
  *
- * Everything but the .y4m writer runs on the caller's thread around one
- * poll(2). A frame is encoded once into a reference-counted message and
- * pushed onto each client's ring; the ring is written with writev as far
- * as the socket takes it, and when it is full the oldest message that has
- * not started going out is dropped and counted.
+ * Everything but the .y4m writer and the window runs on the caller's
+ * thread around one poll(2). A frame is encoded once into a
+ * reference-counted message and pushed onto each client's ring; the ring
+ * is written with writev as far as the socket takes it, and when it is
+ * full the oldest message that has not started going out is dropped and
+ * counted. The window (frames_window.c) gets the latest image through a
+ * mailbox and asks the loop to stop through the wake pipe and a flag.
  *
  * Voice (server_voice.c) adds one descriptor to the poll set: what its
  * threads heard or will say arrives there, and visemes wait in its queue
@@ -33,6 +35,7 @@
 #include "reflecta/vmc_out.h"
 
 #include "frames_out.h"
+#include "frames_window.h"
 #include "server_voice.h"
 
 #define MAX_CLIENTS     64
@@ -170,6 +173,9 @@ struct rf_server {
     int64_t status_ns;
     rf_vmc_out *vmc;
     y4m_writer y4m;
+    frames_window win;
+    int win_logged;      /* the first image shown was reported */
+    char win_first[160]; /* what the latest image offered is, until then */
     rf_server_stats st;
     int stdin_open;
     int ran;
@@ -210,6 +216,7 @@ void rf_server_options_init(rf_server_options *opt)
     opt->queue = 64;
     opt->retry_s = 2.0;
     opt->log = stderr;
+    opt->window = "auto";
     opt->voice_threshold = 0.5;
 }
 
@@ -626,6 +633,15 @@ static void handle_image(rf_server *s, client *c, const uint8_t *data, size_t le
     }
     if (s->y4m.running)
         y4m_offer(&s->y4m, &h, data + RF_IMAGE_HEADER_SIZE, len - RF_IMAGE_HEADER_SIZE);
+    if (s->win.running) {
+        char who[96];
+        snprintf(who, sizeof who, "%s", c->role[0] ? c->role : c->conn.peer);
+        frames_window_offer(&s->win, &h, data + RF_IMAGE_HEADER_SIZE, len - RF_IMAGE_HEADER_SIZE,
+                            who, c->fps);
+        if (!s->win_logged)
+            snprintf(s->win_first, sizeof s->win_first, "%ux%u from client %u (%s)", h.width,
+                     h.height, c->id, who);
+    }
 }
 
 /* Reads and handles what the client sent. 0, or <0 to drop the client. */
@@ -979,6 +995,51 @@ static void handle_keys(rf_server *s)
 }
 
 /* ================================================================
+ * the window
+ * ================================================================ */
+
+/* Opens the window the options ask for. "auto" without a display, or when
+ * the display refuses, says so in one line and goes on without; "on" fails. */
+static int open_window(rf_server *s)
+{
+    const char *mode = s->opt.window && *s->opt.window ? s->opt.window : "auto";
+    int on = strcmp(mode, "on") == 0;
+    if (strcmp(mode, "off") == 0)
+        return 0;
+    if (!on && strcmp(mode, "auto") != 0)
+        return rf_error_set(RF_EINVAL, "window", 0, 0, "auto, on or off, not '%s'", mode);
+    if (!on && !frames_window_have_display()) {
+        logf_(s, "window: none (no display: $DISPLAY and $WAYLAND_DISPLAY are unset)");
+        return 0;
+    }
+    int err = frames_window_open(&s->win, s->wake[1]);
+    if (err == 0) {
+        logf_(s, "window: %s", s->win.driver);
+        return 0;
+    }
+    if (on)
+        return err;
+    logf_(s, "window: none (%s)", rf_error_last()->message);
+    rf_error_clear();
+    return 0;
+}
+
+/* Reports the first image shown; a window closed (or Escape, q) stops. */
+static void window_pump(rf_server *s)
+{
+    uint64_t shown, not_shown;
+    int closed = frames_window_poll(&s->win, &shown, &not_shown);
+    if (shown && !s->win_logged) {
+        s->win_logged = 1;
+        logf_(s, "window: images shown (%s)", s->win_first);
+    }
+    if (closed && !s->stop) {
+        logf_(s, "window closed: stopping");
+        s->stop = 1;
+    }
+}
+
+/* ================================================================
  * create, run, free
  * ================================================================ */
 
@@ -1047,6 +1108,8 @@ int rf_server_create(rf_server **out, const char *source_spec, const rf_server_o
         goto fail;
     if (s->opt.voice && (err = server_voice_create(&s->voice, &s->opt)) < 0)
         goto fail;
+    if ((err = open_window(s)) < 0)
+        goto fail;
     *out = s;
     return 0;
 fail:
@@ -1082,12 +1145,18 @@ static void status_line(rf_server *s)
     uint64_t acc = 0, rej = 0;
     if (s->source)
         rf_source_counts(s->source, &acc, &rej);
+    char shown[48] = "";
+    if (s->win.running) {
+        rf_server_stats st;
+        rf_server_stats_get(s, &st);
+        snprintf(shown, sizeof shown, " (%llu shown)", (unsigned long long)st.images_shown);
+    }
     logf_(s,
-          "%llu frames, %zu clients, %llu dropped, %s%llu recorded, render %.1f fps, "
+          "%llu frames, %zu clients, %llu dropped, %s%llu recorded, render %.1f fps%s, "
           "source %llu in / %llu rejected",
           (unsigned long long)s->st.frames, s->nclients, (unsigned long long)s->st.dropped,
           s->writer ? "recording, " : "", (unsigned long long)s->st.recorded, s->st.image_fps,
-          (unsigned long long)acc, (unsigned long long)rej);
+          shown, (unsigned long long)acc, (unsigned long long)rej);
 }
 
 static void summary(rf_server *s)
@@ -1120,10 +1189,14 @@ static void summary(rf_server *s)
               c->conn.peer, c->role[0] ? " " : "", c->role, (unsigned long long)c->sent,
               (unsigned long long)c->dropped, (unsigned long long)c->images, c->fps);
     }
-    if (st.images || s->y4m.running)
-        logf_(s, "rendered images: %llu received (%.1f fps), %llu written, %llu not written",
+    char shown[96] = "";
+    if (s->win.running)
+        snprintf(shown, sizeof shown, ", %llu shown, %llu not shown in the window",
+                 (unsigned long long)st.images_shown, (unsigned long long)st.images_not_shown);
+    if (st.images || s->y4m.running || s->win.running)
+        logf_(s, "rendered images: %llu received (%.1f fps), %llu written, %llu not written%s",
               (unsigned long long)st.images, st.image_fps, (unsigned long long)st.images_written,
-              (unsigned long long)st.images_dropped);
+              (unsigned long long)st.images_dropped, shown);
 }
 
 int rf_server_run(rf_server *s)
@@ -1225,6 +1298,8 @@ int rf_server_run(rf_server *s)
             s->stdin_open = 0;
         if (s->voice)
             voice_pump(s, n > 0 && (pfd[4].revents & POLLIN));
+        if (s->win.running)
+            window_pump(s);
         pump_source(s);
         now = rf_mono_ns();
         /* Unauthenticated clients get a few seconds. */
@@ -1283,6 +1358,8 @@ void rf_server_stats_get(const rf_server *s, rf_server_stats *out)
         out->images_dropped = s->y4m.dropped;
         pthread_mutex_unlock((pthread_mutex_t *)&s->y4m.lock);
     }
+    if (s->win.running)
+        frames_window_poll((frames_window *)&s->win, &out->images_shown, &out->images_not_shown);
 }
 
 void rf_server_free(rf_server *s)
@@ -1301,6 +1378,7 @@ void rf_server_free(rf_server *s)
     rf_chain_free(s->chain);
     rf_vmc_out_free(s->vmc);
     y4m_close(&s->y4m);
+    frames_window_close(&s->win);
     msg_release(s->hello);
     msg_pool_drain(&s->pool);
     if (s->frame_ready)
