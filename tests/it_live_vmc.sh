@@ -9,7 +9,7 @@
 #  3. A real position-only capture replayed through `serve --vmc-out` into
 #     `record --source vmc:`: FK of the bones that went over the wire
 #     reproduces the captured joints (the live bone solve), and the avatar
-#     stands on the floor.
+#     stands on the floor; with --vmc-mirror, the captured joints mirrored.
 set -uo pipefail
 source "$(dirname "$0")/live_lib.sh"
 d="$live_dir"
@@ -173,23 +173,29 @@ EOF
 check $? "VMC in: the recorded take matches what the liblo sender sent"
 
 # ---- 3. A capture -> serve --vmc-out -> record --source vmc: ----
+# As the performer moves, and mirrored (--vmc-mirror: their left drives the
+# avatar's right, x reflected).
 ges="$RF_TEST_DATA/Ges01_wavehand.csv"
+take_json "$ges" "$d/ges.json"
+for mode in plain mirror; do
 port=$(live_port)
-"$RF_BIN" record --source "vmc:127.0.0.1:$port" -o "$d/loop.mocap" --idle-stop 1.5 --timeout 40 \
-    </dev/null 2>"$d/loopin.log" &
+"$RF_BIN" record --source "vmc:127.0.0.1:$port" -o "$d/loop.$mode.mocap" --idle-stop 1.5 \
+    --timeout 40 </dev/null 2>"$d/loopin.log" &
 rec=$!
 live_pids+=("$rec")
 wait_for "$d/loopin.log" "source vmc:" 10
+mirror=()
+[ $mode = mirror ] && mirror=(--vmc-mirror)
 "$RF_BIN" serve --source "replay:$ges" --exit-at-end --listen none --filter none \
-    --vmc-out "127.0.0.1:$port" --no-keys </dev/null 2>"$d/loopout.log"
-check $? "serve replays the capture to VMC"
+    --vmc-out "127.0.0.1:$port" "${mirror[@]}" --no-keys </dev/null 2>"$d/loopout.log"
+check $? "serve replays the capture to VMC ($mode)"
 wait_pid "$rec" 20
 check $? "record --source vmc: exits cleanly"
-take_json "$d/loop.mocap" "$d/loop.json"
-take_json "$ges" "$d/ges.json"
-python3 - "$d/loop.json" "$d/ges.json" <<'EOF'
+take_json "$d/loop.$mode.mocap" "$d/loop.json"
+python3 - "$d/loop.json" "$d/ges.json" $mode <<'EOF'
 import json, math, sys
 got, ref = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+mirror = sys.argv[3] == "mirror"
 # The Kinect joint at each HumanBodyBones bone's origin.
 at = {"Hips": "SpineBase", "Chest": "SpineMid", "Neck": "SpineShoulder", "Head": "Neck"}
 for s in ("Left", "Right"):
@@ -210,14 +216,17 @@ pairs = []
 for g, r in zip(gf, rf):
     gj, rj = g["bodies"][0]["joints"], r["bodies"][0]["joints"]
     for bone, joint in at.items():
+        if mirror:
+            joint = joint.replace("Left", "@").replace("Right", "Left").replace("@", "Right")
         a, b = rj[rn.index(joint)], gj[gn.index(bone)]
         if a["state"] == "Tracked":
-            pairs.append((a["pos"], b["pos"]))
+            p = a["pos"]
+            pairs.append(([-p[0], p[1], p[2]] if mirror else p, b["pos"]))
 shift = [sum(b[i] - a[i] for a, b in pairs) / len(pairs) for i in range(3)]
 err = sorted(math.dist([a[i] + shift[i] for i in range(3)], b) for a, b in pairs)
 mean, p95 = sum(err) / len(err), err[int(0.95 * (len(err) - 1))]
-print("FK of the received bones against %d tracked joints: mean %.1f mm, p95 %.1f mm"
-      % (len(err), mean * 1e3, p95 * 1e3))
+print("%s: FK of the received bones against %d tracked joints: mean %.1f mm, p95 %.1f mm"
+      % (sys.argv[3], len(err), mean * 1e3, p95 * 1e3))
 if mean > 0.02 or p95 > 0.05:
     errors.append("the received pose does not reproduce the capture")
 # Feet on the floor: the lowest toe over the take within 10 cm of y = 0.
@@ -231,6 +240,7 @@ for e in errors:
     print("  " + e)
 sys.exit(1 if errors else 0)
 EOF
-check $? "VMC out from a position-only capture: FK reproduces the captured joints"
+check $? "VMC out ($mode) from a position-only capture: FK reproduces the captured joints"
+done
 
 live_finish

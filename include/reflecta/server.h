@@ -43,6 +43,7 @@ typedef struct {
                                 $WAYLAND_DISPLAY is set, and without one when the display
                                 refuses; "on" (rf_server_create fails without); "off" */
     const char *vmc_out;     /* send VMC bundles to HOST:PORT */
+    int vmc_mirror;          /* VMC: the avatar mirrors the performer (vmc_out.h) */
     const char *filter;      /* filter chain spec (filter.h), NULL or "" for none */
     double duration_s;       /* stop when the frames span this long (source time), 0: never */
     uint64_t max_frames;     /* stop after this many frames, 0: never */
@@ -83,6 +84,7 @@ typedef struct {
     uint64_t images_not_shown; /* images replaced before the window took them, or refused */
     double image_fps;          /* rendered fps over the last seconds */
     uint64_t vmc_bundles;
+    uint64_t vmc_errors;     /* bundles refused or sent without bones (the first is logged) */
     uint64_t voice_commands; /* spoken commands accepted */
     uint64_t voice_rejected; /* utterances that were no command */
     uint64_t visemes;        /* Viseme messages sent */

@@ -48,7 +48,10 @@ void cmd_serve_help(void)
            "                      $DISPLAY or $WAYLAND_DISPLAY is set; without a window when\n"
            "                      the display refuses), on (fail without one), off. Closing\n"
            "                      it, or Escape or q in it, stops the server\n"
-           "  --vmc-out HOST:PORT send VMC protocol bundles (receivers use port 39539)\n"
+           "  --vmc-out HOST:PORT send VMC protocol bundles (receivers use port 39539): the\n"
+           "                      first Kinect body on the Mecanim rig, blend shapes\n"
+           "  --vmc-mirror        the VMC avatar mirrors the performer (default: it moves as\n"
+           "                      they do; left is left)\n"
            "  --filter SPEC       filter chain for clients and VMC (default: live; none: raw;\n"
            "                      'reflecta filters' lists the stages); recordings keep the\n"
            "                      source's frames, to be smoothed offline at export\n"
@@ -181,6 +184,8 @@ int cmd_serve(int argc, char **argv)
                 opt.wait_clients = (int)v;
         } else if (strcmp(a, "--allow-remote") == 0) {
             opt.allow_remote = 1;
+        } else if (strcmp(a, "--vmc-mirror") == 0) {
+            opt.vmc_mirror = 1;
         } else if (strcmp(a, "--exit-at-end") == 0) {
             opt.stop_at_end = 1;
         } else if (strcmp(a, "--no-keys") == 0) {

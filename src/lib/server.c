@@ -810,8 +810,10 @@ static void process_frame(rf_server *s, int64_t left_ns)
             s->fanout_max_ns = d;
     }
     if (s->vmc) {
-        if (rf_vmc_out_send(s->vmc, f, &s->meta) == 0)
-            s->st.vmc_bundles++;
+        unsigned long long before = rf_vmc_out_count(s->vmc);
+        if (rf_vmc_out_send(s->vmc, f, &s->meta) < 0 && s->st.vmc_errors++ == 0)
+            log_error(s, "VMC out (further errors are counted)");
+        s->st.vmc_bundles += rf_vmc_out_count(s->vmc) - before;
     }
 }
 
@@ -1085,6 +1087,8 @@ int rf_server_create(rf_server **out, const char *source_spec, const rf_server_o
     }
     if (s->opt.vmc_out && (err = rf_vmc_out_open(&s->vmc, s->opt.vmc_out)) < 0)
         goto fail;
+    if (s->vmc)
+        rf_vmc_out_set_mirror(s->vmc, s->opt.vmc_mirror);
     int64_t now = rf_mono_ns();
     if (open_source(s, now) < 0 && s->opt.require_source) {
         err = rf_error_last()->code < 0 ? rf_error_last()->code : RF_EIO;
@@ -1170,6 +1174,8 @@ static void summary(rf_server *s)
           (unsigned long long)st.clients_total, (unsigned long long)st.dropped,
           (unsigned long long)st.bad_input, (unsigned long long)st.source_errors,
           (unsigned long long)st.vmc_bundles);
+    if (st.vmc_errors)
+        logf_(s, "VMC out: %llu errors", (unsigned long long)st.vmc_errors);
     if (s->voice)
         logf_(s, "voice: %llu commands, %llu utterances rejected, %llu visemes",
               (unsigned long long)st.voice_commands, (unsigned long long)st.voice_rejected,
