@@ -12,7 +12,9 @@
  *
  * Voice (server_voice.c) adds one descriptor to the poll set: what its
  * threads heard or will say arrives there, and visemes wait in its queue
- * until their time, which bounds the poll timeout.
+ * until their time, which bounds the poll timeout. Recording control and
+ * the recording's writes are server_record.c's; the state they share is
+ * in server_impl.h.
  */
 #include <errno.h>
 #include <fcntl.h>
@@ -34,34 +36,7 @@
 #include "reflecta/transport.h"
 #include "reflecta/vmc_out.h"
 
-#include "frames_out.h"
-#include "frames_window.h"
-#include "server_voice.h"
-
-#define MAX_CLIENTS     64
-#define AUTH_TIMEOUT_NS 5000000000ll
-#define DRAIN_NS        1000000000ll
-#define READ_BUDGET     (8u << 20) /* bytes read from one client per loop turn */
-
-/* ---- shared messages ---- */
-
-/* Encoded messages are shared by every client's ring (reference counted)
- * and recycled through a pool: a fresh heap buffer per frame costs page
- * faults, which a live loop should not pay. */
-typedef struct msg_pool msg_pool;
-
-typedef struct msg_t {
-    int refs;
-    size_t len, cap;
-    uint8_t *data; /* length prefix + payload */
-    msg_pool *pool;
-    struct msg_t *next; /* in the pool */
-} msg_t;
-
-struct msg_pool {
-    msg_t *free;
-    size_t count;
-};
+#include "server_impl.h"
 
 #define MSG_POOL_MAX 512
 
@@ -90,7 +65,7 @@ static msg_t *msg_get(msg_pool *p, size_t cap)
     return m;
 }
 
-static void msg_release(msg_t *m)
+void server_msg_release(msg_t *m)
 {
     if (!m || --m->refs > 0)
         return;
@@ -116,82 +91,9 @@ static void msg_pool_drain(msg_pool *p)
     p->count = 0;
 }
 
-/* ---- clients ---- */
+/* ---- logging ---- */
 
-typedef struct {
-    rf_conn conn;
-    unsigned id;
-    msg_t **ring;
-    size_t cap, head, count, head_off;
-    uint64_t sent, dropped;
-    int authed;
-    int64_t connected_ns;
-    char role[32];
-    uint8_t *in;
-    size_t in_len, in_cap;
-    const char *dead; /* why it is to be dropped (at the next reap), or NULL */
-    uint64_t images;
-    uint64_t win_images;
-    int64_t win_start_ns;
-    double fps;
-} client;
-
-/* ---- the server ---- */
-
-struct rf_server {
-    rf_server_options opt;
-    char source_spec[512];
-    rf_source *source;
-    int64_t source_retry_ns;
-    int source_ended;
-    rf_take_meta meta;
-    rf_frame frame;
-    int frame_ready;
-    rf_chain *chain;
-    rf_listener *listener;
-    rf_addr addr;
-    char addr_text[300];
-    int wake[2];
-    volatile sig_atomic_t stop;
-    client *clients[MAX_CLIENTS];
-    size_t nclients;
-    unsigned next_id;
-    msg_t *hello;
-    msg_pool pool;
-    /* recording */
-    rf_writer *writer;
-    char rec_path[4096];
-    uint64_t rec_frames;
-    int64_t rec_t0;
-    int rec_started;
-    FILE *marks;
-    int rec_error;
-    /* stop conditions */
-    int64_t start_ns, first_frame_ns, last_frame_ns;
-    int64_t first_t_us;
-    int started;
-    int64_t status_ns;
-    rf_vmc_out *vmc;
-    y4m_writer y4m;
-    frames_window win;
-    int win_logged;      /* the first image shown was reported */
-    char win_first[160]; /* what the latest image offered is, until then */
-    rf_server_stats st;
-    int stdin_open;
-    int ran;
-    int64_t fanout_sum_ns, fanout_max_ns;
-    uint64_t fanout_n;
-    server_voice *voice;
-    int voice_started;
-};
-
-static void logf_(rf_server *s, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 2, 3)))
-#endif
-    ;
-
-static void logf_(rf_server *s, const char *fmt, ...)
+void server_log(rf_server *s, const char *fmt, ...)
 {
     if (!s->opt.log)
         return;
@@ -204,10 +106,10 @@ static void logf_(rf_server *s, const char *fmt, ...)
     fflush(s->opt.log);
 }
 
-static void log_error(rf_server *s, const char *what)
+void server_log_error(rf_server *s, const char *what)
 {
     char buf[1024];
-    logf_(s, "%s: %s", what, rf_error_format(buf, sizeof buf));
+    server_log(s, "%s: %s", what, rf_error_format(buf, sizeof buf));
 }
 
 void rf_server_options_init(rf_server_options *opt)
@@ -227,7 +129,7 @@ void rf_server_options_init(rf_server_options *opt)
 static void client_free(client *c)
 {
     for (size_t i = 0; i < c->count; i++)
-        msg_release(c->ring[(c->head + i) % c->cap]);
+        server_msg_release(c->ring[(c->head + i) % c->cap]);
     free(c->ring);
     free(c->in);
     rf_conn_close(&c->conn);
@@ -239,11 +141,11 @@ static void client_push(rf_server *s, client *c, msg_t *m)
     if (c->count == c->cap) {
         /* Drop the oldest message that has not started going out. */
         if (c->head_off == 0) {
-            msg_release(c->ring[c->head]);
+            server_msg_release(c->ring[c->head]);
             c->head = (c->head + 1) % c->cap;
         } else {
             size_t second = (c->head + 1) % c->cap;
-            msg_release(c->ring[second]);
+            server_msg_release(c->ring[second]);
             c->ring[second] = c->ring[c->head];
             c->head = second;
         }
@@ -283,7 +185,7 @@ static int client_flush(client *c)
                 break;
             }
             left -= rest;
-            msg_release(m);
+            server_msg_release(m);
             c->head = (c->head + 1) % c->cap;
             c->count--;
             c->head_off = 0;
@@ -296,9 +198,9 @@ static int client_flush(client *c)
 static void client_drop(rf_server *s, size_t index, const char *why)
 {
     client *c = s->clients[index];
-    logf_(s, "client %u (%s%s%s) left: %s; sent %llu, dropped %llu", c->id, c->conn.peer,
-          c->role[0] ? " " : "", c->role, why, (unsigned long long)c->sent,
-          (unsigned long long)c->dropped);
+    server_log(s, "client %u (%s%s%s) left: %s; sent %llu, dropped %llu", c->id, c->conn.peer,
+               c->role[0] ? " " : "", c->role, why, (unsigned long long)c->sent,
+               (unsigned long long)c->dropped);
     if (c->conn.shared_in && s->listener)
         rf_listener_release(s->listener);
     client_free(c);
@@ -321,7 +223,7 @@ static void reap_clients(rf_server *s)
             client_drop(s, i, s->clients[i]->dead);
 }
 
-static void broadcast(rf_server *s, msg_t *m)
+void server_broadcast(rf_server *s, msg_t *m)
 {
     for (size_t i = 0; i < s->nclients; i++) {
         client *c = s->clients[i];
@@ -335,7 +237,7 @@ static void broadcast(rf_server *s, msg_t *m)
     }
 }
 
-static msg_t *encode(rf_server *s, const rf_message *msg, const rf_frame *frame,
+msg_t *server_encode(rf_server *s, const rf_message *msg, const rf_frame *frame,
                      const rf_take_meta *meta)
 {
     size_t len = 0;
@@ -346,7 +248,7 @@ static msg_t *encode(rf_server *s, const rf_message *msg, const rf_frame *frame,
     if (err == RF_ERANGE && len > m->cap) {
         uint8_t *nd = realloc(m->data, len);
         if (!nd) {
-            msg_release(m);
+            server_msg_release(m);
             return NULL;
         }
         m->data = nd;
@@ -354,7 +256,7 @@ static msg_t *encode(rf_server *s, const rf_message *msg, const rf_frame *frame,
         err = rf_protocol_encode_into(m->data, m->cap, &len, msg, frame, meta);
     }
     if (err < 0) {
-        msg_release(m);
+        server_msg_release(m);
         return NULL;
     }
     m->len = len;
@@ -369,161 +271,8 @@ static void make_hello(rf_server *s)
     snprintf(m.hello.source, sizeof m.hello.source, "%s", s->meta.source);
     m.hello.has_meta = 1;
     m.hello.meta = s->meta;
-    msg_release(s->hello);
-    s->hello = encode(s, &m, NULL, NULL);
-}
-
-static void record_event(rf_server *s, rf_record_event_type type, const char *label,
-                         const char *text)
-{
-    rf_message m;
-    rf_message_init(&m, RF_MSG_RECORD);
-    m.record.type = type;
-    snprintf(m.record.path, sizeof m.record.path, "%.255s", s->rec_path);
-    m.record.frames = s->rec_frames;
-    m.record.t_us = s->rec_started ? s->frame.t_us - s->rec_t0 : 0;
-    snprintf(m.record.label, sizeof m.record.label, "%s", label ? label : "");
-    snprintf(m.record.text, sizeof m.record.text, "%s", text ? text : "");
-    msg_t *msg = encode(s, &m, NULL, NULL);
-    if (msg) {
-        broadcast(s, msg);
-        msg_release(msg);
-    }
-}
-
-/* ================================================================
- * recording
- * ================================================================ */
-
-int rf_server_record_start(rf_server *s, const char *path)
-{
-    char name[4096];
-    if (s->writer)
-        return rf_error_set(RF_EINVAL, s->rec_path, 0, 0, "already recording");
-    if (!path && s->opt.record_path && s->st.recordings == 0) {
-        path = s->opt.record_path;
-    } else if (!path) {
-        time_t now = time(NULL);
-        struct tm tm;
-        char stamp[32];
-        localtime_r(&now, &tm);
-        strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", &tm);
-        snprintf(name, sizeof name, "%s/take-%s.mocap", s->opt.record_dir ? s->opt.record_dir : ".",
-                 stamp);
-        path = name;
-    }
-    rf_take_meta meta = s->meta;
-    meta.start_unix_us = (int64_t)time(NULL) * 1000000;
-    rf_write_options wo;
-    rf_write_options_init(&wo);
-    wo.flags = RF_WRITE_IN_PLACE;
-    int err = rf_writer_open(&s->writer, path, RF_FMT_UNKNOWN, &meta, &wo);
-    if (err < 0) {
-        log_error(s, "cannot record");
-        record_event(s, RF_RECORD_FAILED, NULL, rf_error_last()->message);
-        return err;
-    }
-    snprintf(s->rec_path, sizeof s->rec_path, "%s", path);
-    s->rec_frames = 0;
-    s->rec_started = 0;
-    s->st.recordings++;
-    logf_(s, "recording to %s", path);
-    record_event(s, RF_RECORD_STARTED, NULL, NULL);
-    return 0;
-}
-
-int rf_server_record_stop(rf_server *s)
-{
-    if (!s->writer)
-        return 0;
-    int err = rf_writer_close(s->writer);
-    s->writer = NULL;
-    if (s->marks) {
-        fclose(s->marks);
-        s->marks = NULL;
-    }
-    if (err < 0) {
-        log_error(s, "recording failed");
-        s->rec_error = err;
-        record_event(s, RF_RECORD_FAILED, NULL, rf_error_last()->message);
-        return err;
-    }
-    logf_(s, "recorded %llu frames to %s", (unsigned long long)s->rec_frames, s->rec_path);
-    record_event(s, RF_RECORD_STOPPED, NULL, NULL);
-    return 0;
-}
-
-int rf_server_record_cancel(rf_server *s)
-{
-    if (!s->writer)
-        return rf_error_set(RF_EINVAL, NULL, 0, 0, "not recording");
-    rf_writer_abort(s->writer);
-    s->writer = NULL;
-    if (s->marks) {
-        fclose(s->marks);
-        s->marks = NULL;
-    }
-    /* A recording writes its target in place: the file itself goes. */
-    char marks[4200];
-    snprintf(marks, sizeof marks, "%s.marks", s->rec_path);
-    remove(marks);
-    if (remove(s->rec_path) < 0 && errno != ENOENT)
-        logf_(s, "cannot delete %s: %s", s->rec_path, strerror(errno));
-    logf_(s, "cancelled the take %s (%llu frames)", s->rec_path, (unsigned long long)s->rec_frames);
-    record_event(s, RF_RECORD_STOPPED, NULL, "cancelled");
-    return 0;
-}
-
-int rf_server_mark(rf_server *s, const char *label)
-{
-    if (!s->writer)
-        return rf_error_set(RF_EINVAL, NULL, 0, 0, "not recording");
-    if (!s->marks) {
-        char path[4200];
-        snprintf(path, sizeof path, "%s.marks", s->rec_path);
-        s->marks = fopen(path, "w");
-        if (!s->marks)
-            return rf_error_set(RF_EIO, path, 0, 0, "cannot create: %s", strerror(errno));
-    }
-    double t = s->rec_started ? (double)(s->frame.t_us - s->rec_t0) / 1e6 : 0.0;
-    /* One line a mark, whatever a client sends as its label. */
-    char clean[128];
-    snprintf(clean, sizeof clean, "%s", label && *label ? label : "mark");
-    for (char *p = clean; *p; p++)
-        if ((unsigned char)*p < 0x20 || *p == 0x7f)
-            *p = ' ';
-    fprintf(s->marks, "%.6f %llu %s\n", t, (unsigned long long)s->rec_frames, clean);
-    fflush(s->marks);
-    logf_(s, "mark at %.3f s (frame %llu) %s", t, (unsigned long long)s->rec_frames, clean);
-    record_event(s, RF_RECORD_MARK, label, NULL);
-    return 0;
-}
-
-static void record_frame(rf_server *s, rf_frame *f)
-{
-    if (!s->writer)
-        return;
-    if (!s->rec_started) {
-        s->rec_started = 1;
-        s->rec_t0 = f->t_us;
-    }
-    /* Recording time starts at the recording's first frame. */
-    int64_t t = f->t_us, ft = f->face.t_us;
-    f->t_us = t - s->rec_t0;
-    f->face.t_us = ft - s->rec_t0;
-    int err = rf_writer_write(s->writer, f);
-    f->t_us = t;
-    f->face.t_us = ft;
-    if (err < 0) {
-        log_error(s, "recording write failed");
-        s->rec_error = err;
-        rf_writer_abort(s->writer);
-        s->writer = NULL;
-        record_event(s, RF_RECORD_FAILED, NULL, rf_error_last()->message);
-        return;
-    }
-    s->rec_frames++;
-    s->st.recorded++;
+    server_msg_release(s->hello);
+    s->hello = server_encode(s, &m, NULL, NULL);
 }
 
 /* ================================================================
@@ -542,14 +291,14 @@ static void handle_control(rf_server *s, client *c, const rf_control *ctl)
     const char *want = NULL;
     if ((ctl->type == RF_CONTROL_START || ctl->type == RF_CONTROL_TOGGLE) && ctl->path[0]) {
         if (!plain_name(ctl->path)) {
-            logf_(s, "client %u: refused recording path '%s' (a plain file name only)", c->id,
-                  ctl->path);
+            server_log(s, "client %u: refused recording path '%s' (a plain file name only)", c->id,
+                       ctl->path);
             return;
         }
         snprintf(path, sizeof path, "%s/%s", s->opt.record_dir ? s->opt.record_dir : ".",
                  ctl->path);
         if (access(path, F_OK) == 0 && !s->writer) {
-            logf_(s, "client %u: refused recording to '%s': the file exists", c->id, path);
+            server_log(s, "client %u: refused recording to '%s': the file exists", c->id, path);
             return;
         }
         want = path;
@@ -596,7 +345,7 @@ static void handle_message(rf_server *s, client *c, const uint8_t *data, size_t 
         if (!c->authed) {
             if (s->opt.token && token_equal(m.hello.token, s->opt.token)) {
                 c->authed = 1;
-                logf_(s, "client %u (%s) authenticated", c->id, c->conn.peer);
+                server_log(s, "client %u (%s) authenticated", c->id, c->conn.peer);
             } else {
                 s->st.bad_input++;
             }
@@ -699,13 +448,13 @@ static void accept_clients(rf_server *s)
         rf_conn conn;
         int rc = rf_listener_accept(s->listener, &conn);
         if (rc < 0) {
-            log_error(s, "accept");
+            server_log_error(s, "accept");
             return;
         }
         if (rc == 0)
             return;
         if (s->nclients == MAX_CLIENTS) {
-            logf_(s, "refused a client: %d connected already", MAX_CLIENTS);
+            server_log(s, "refused a client: %d connected already", MAX_CLIENTS);
             if (conn.shared_in)
                 rf_listener_release(s->listener);
             rf_conn_close(&conn);
@@ -728,8 +477,8 @@ static void accept_clients(rf_server *s)
         s->clients[s->nclients++] = c;
         s->st.clients_total++;
         s->st.clients_now = s->nclients;
-        logf_(s, "client %u connected (%s)%s", c->id, conn.peer,
-              c->authed ? "" : ", waiting for its token");
+        server_log(s, "client %u connected (%s)%s", c->id, conn.peer,
+                   c->authed ? "" : ", waiting for its token");
         if (s->hello) {
             /* The handshake goes first, even before authentication. */
             s->hello->refs++;
@@ -749,7 +498,7 @@ static int open_source(rf_server *s, int64_t now)
     rf_source *src = NULL;
     if (rf_source_open(&src, s->source_spec) < 0) {
         s->st.source_errors++;
-        log_error(s, "source");
+        server_log_error(s, "source");
         s->source_retry_ns = now + (int64_t)(s->opt.retry_s * 1e9);
         return -1;
     }
@@ -769,8 +518,8 @@ static int open_source(rf_server *s, int64_t now)
     s->source = src;
     make_hello(s);
     if (s->hello && s->nclients)
-        broadcast(s, s->hello); /* the stream's metadata may have changed */
-    logf_(s, "source %s (%s)", rf_source_spec(src), s->meta.source);
+        server_broadcast(s, s->hello); /* the stream's metadata may have changed */
+    server_log(s, "source %s (%s)", rf_source_spec(src), s->meta.source);
     return 0;
 }
 
@@ -785,7 +534,7 @@ static void process_frame(rf_server *s, int64_t left_ns)
     rf_frame *f = &s->frame;
     /* The recording keeps the frame as the source gave it, so a take can be
      * smoothed offline later; clients and VMC get the filtered stream. */
-    record_frame(s, f);
+    server_record_frame(s, f);
     if (s->chain && rf_chain_apply(s->chain, f) < 0)
         s->st.bad_input++;
     rf_message m;
@@ -798,10 +547,10 @@ static void process_frame(rf_server *s, int64_t left_ns)
         s->first_frame_ns = left_ns;
         s->first_t_us = f->t_us;
     }
-    msg_t *msg = s->nclients ? encode(s, &m, f, &s->meta) : NULL;
+    msg_t *msg = s->nclients ? server_encode(s, &m, f, &s->meta) : NULL;
     if (msg) {
-        broadcast(s, msg);
-        msg_release(msg);
+        server_broadcast(s, msg);
+        server_msg_release(msg);
         /* From the source to the last client's socket: our share of the latency. */
         int64_t d = rf_mono_ns() - left_ns;
         s->fanout_sum_ns += d;
@@ -812,7 +561,7 @@ static void process_frame(rf_server *s, int64_t left_ns)
     if (s->vmc) {
         unsigned long long before = rf_vmc_out_count(s->vmc);
         if (rf_vmc_out_send(s->vmc, f, &s->meta) < 0 && s->st.vmc_errors++ == 0)
-            log_error(s, "VMC out (further errors are counted)");
+            server_log_error(s, "VMC out (further errors are counted)");
         s->st.vmc_bundles += rf_vmc_out_count(s->vmc) - before;
     }
 }
@@ -847,13 +596,13 @@ static void pump_source(rf_server *s)
             return;
         if (rc < 0) {
             if (rc == RF_ECLOSED) {
-                logf_(s, "source %s ended", rf_source_spec(s->source));
+                server_log(s, "source %s ended", rf_source_spec(s->source));
                 s->source_ended = 1;
                 if (s->opt.stop_at_end)
                     s->stop = 1;
             } else {
                 s->st.source_errors++;
-                log_error(s, "source failed");
+                server_log_error(s, "source failed");
                 s->source_retry_ns = now + (int64_t)(s->opt.retry_s * 1e9);
             }
             close_source(s);
@@ -887,9 +636,9 @@ static void voice_broadcast(rf_server *s, const server_voice_event *ev)
     if (n) {
         rf_le32_put(m->data, (uint32_t)n);
         m->len = 4 + n;
-        broadcast(s, m);
+        server_broadcast(s, m);
     }
-    msg_release(m);
+    server_msg_release(m);
 }
 
 /* Acts on a command heard; returns the confirmation to speak. */
@@ -931,15 +680,15 @@ static void voice_pump(rf_server *s, int readable)
             if (ev.command == RF_VOICE_NONE) {
                 s->st.voice_rejected++;
                 if (ev.text[0])
-                    logf_(s, "voice: rejected \"%s\" (confidence %.2f)", ev.text,
-                          (double)ev.confidence);
+                    server_log(s, "voice: rejected \"%s\" (confidence %.2f)", ev.text,
+                               (double)ev.confidence);
                 else
-                    logf_(s, "voice: rejected an utterance (no command fits it)");
+                    server_log(s, "voice: rejected an utterance (no command fits it)");
                 break;
             }
             s->st.voice_commands++;
-            logf_(s, "voice: %s (confidence %.2f)", rf_voice_command_name(ev.command),
-                  (double)ev.confidence);
+            server_log(s, "voice: %s (confidence %.2f)", rf_voice_command_name(ev.command),
+                       (double)ev.confidence);
             voice_broadcast(s, &ev);
             server_voice_say(s->voice, voice_act(s, ev.command, say, sizeof say));
             break;
@@ -948,10 +697,10 @@ static void voice_pump(rf_server *s, int readable)
             voice_broadcast(s, &ev);
             break;
         case SV_ENDED:
-            logf_(s, "voice: the voice files have been played");
+            server_log(s, "voice: the voice files have been played");
             break;
         default:
-            logf_(s, "voice: %s", ev.text);
+            server_log(s, "voice: %s", ev.text);
             break;
         }
     }
@@ -988,7 +737,7 @@ static void handle_keys(rf_server *s)
             break;
         case 'h':
         case '?':
-            logf_(s, "keys: r start/stop recording, s stop, m mark, q quit");
+            server_log(s, "keys: r start/stop recording, s stop, m mark, q quit");
             break;
         default:
             break;
@@ -1011,17 +760,17 @@ static int open_window(rf_server *s)
     if (!on && strcmp(mode, "auto") != 0)
         return rf_error_set(RF_EINVAL, "window", 0, 0, "auto, on or off, not '%s'", mode);
     if (!on && !frames_window_have_display()) {
-        logf_(s, "window: none (no display: $DISPLAY and $WAYLAND_DISPLAY are unset)");
+        server_log(s, "window: none (no display: $DISPLAY and $WAYLAND_DISPLAY are unset)");
         return 0;
     }
     int err = frames_window_open(&s->win, s->wake[1]);
     if (err == 0) {
-        logf_(s, "window: %s", s->win.driver);
+        server_log(s, "window: %s", s->win.driver);
         return 0;
     }
     if (on)
         return err;
-    logf_(s, "window: none (%s)", rf_error_last()->message);
+    server_log(s, "window: none (%s)", rf_error_last()->message);
     rf_error_clear();
     return 0;
 }
@@ -1033,10 +782,10 @@ static void window_pump(rf_server *s)
     int closed = frames_window_poll(&s->win, &shown, &not_shown);
     if (shown && !s->win_logged) {
         s->win_logged = 1;
-        logf_(s, "window: images shown (%s)", s->win_first);
+        server_log(s, "window: images shown (%s)", s->win_first);
     }
     if (closed && !s->stop) {
-        logf_(s, "window closed: stopping");
+        server_log(s, "window closed: stopping");
         s->stop = 1;
     }
 }
@@ -1155,54 +904,56 @@ static void status_line(rf_server *s)
         rf_server_stats_get(s, &st);
         snprintf(shown, sizeof shown, " (%llu shown)", (unsigned long long)st.images_shown);
     }
-    logf_(s,
-          "%llu frames, %zu clients, %llu dropped, %s%llu recorded, render %.1f fps%s, "
-          "source %llu in / %llu rejected",
-          (unsigned long long)s->st.frames, s->nclients, (unsigned long long)s->st.dropped,
-          s->writer ? "recording, " : "", (unsigned long long)s->st.recorded, s->st.image_fps,
-          shown, (unsigned long long)acc, (unsigned long long)rej);
+    server_log(s,
+               "%llu frames, %zu clients, %llu dropped, %s%llu recorded, render %.1f fps%s, "
+               "source %llu in / %llu rejected",
+               (unsigned long long)s->st.frames, s->nclients, (unsigned long long)s->st.dropped,
+               s->writer ? "recording, " : "", (unsigned long long)s->st.recorded, s->st.image_fps,
+               shown, (unsigned long long)acc, (unsigned long long)rej);
 }
 
 static void summary(rf_server *s)
 {
     rf_server_stats st;
     rf_server_stats_get(s, &st);
-    logf_(s,
-          "%llu frames, %llu recorded, %llu clients, %llu messages dropped, %llu bad client "
-          "records, %llu source errors, %llu VMC bundles",
-          (unsigned long long)st.frames, (unsigned long long)st.recorded,
-          (unsigned long long)st.clients_total, (unsigned long long)st.dropped,
-          (unsigned long long)st.bad_input, (unsigned long long)st.source_errors,
-          (unsigned long long)st.vmc_bundles);
+    server_log(s,
+               "%llu frames, %llu recorded, %llu clients, %llu messages dropped, %llu bad client "
+               "records, %llu source errors, %llu VMC bundles",
+               (unsigned long long)st.frames, (unsigned long long)st.recorded,
+               (unsigned long long)st.clients_total, (unsigned long long)st.dropped,
+               (unsigned long long)st.bad_input, (unsigned long long)st.source_errors,
+               (unsigned long long)st.vmc_bundles);
     if (st.vmc_errors)
-        logf_(s, "VMC out: %llu errors", (unsigned long long)st.vmc_errors);
+        server_log(s, "VMC out: %llu errors", (unsigned long long)st.vmc_errors);
     if (s->voice)
-        logf_(s, "voice: %llu commands, %llu utterances rejected, %llu visemes",
-              (unsigned long long)st.voice_commands, (unsigned long long)st.voice_rejected,
-              (unsigned long long)st.visemes);
+        server_log(s, "voice: %llu commands, %llu utterances rejected, %llu visemes",
+                   (unsigned long long)st.voice_commands, (unsigned long long)st.voice_rejected,
+                   (unsigned long long)st.visemes);
     if (s->source) {
         uint64_t acc = 0, rej = 0;
         rf_source_counts(s->source, &acc, &rej);
-        logf_(s, "source %s: %llu taken, %llu rejected", rf_source_spec(s->source),
-              (unsigned long long)acc, (unsigned long long)rej);
+        server_log(s, "source %s: %llu taken, %llu rejected", rf_source_spec(s->source),
+                   (unsigned long long)acc, (unsigned long long)rej);
     }
     if (s->fanout_n)
-        logf_(s, "source to client sockets: mean %.1f us, max %.1f us",
-              (double)s->fanout_sum_ns / (double)s->fanout_n / 1e3, (double)s->fanout_max_ns / 1e3);
+        server_log(s, "source to client sockets: mean %.1f us, max %.1f us",
+                   (double)s->fanout_sum_ns / (double)s->fanout_n / 1e3,
+                   (double)s->fanout_max_ns / 1e3);
     for (size_t i = 0; i < s->nclients; i++) {
         client *c = s->clients[i];
-        logf_(s, "client %u (%s%s%s): sent %llu, dropped %llu, images %llu (%.1f fps)", c->id,
-              c->conn.peer, c->role[0] ? " " : "", c->role, (unsigned long long)c->sent,
-              (unsigned long long)c->dropped, (unsigned long long)c->images, c->fps);
+        server_log(s, "client %u (%s%s%s): sent %llu, dropped %llu, images %llu (%.1f fps)", c->id,
+                   c->conn.peer, c->role[0] ? " " : "", c->role, (unsigned long long)c->sent,
+                   (unsigned long long)c->dropped, (unsigned long long)c->images, c->fps);
     }
     char shown[96] = "";
     if (s->win.running)
         snprintf(shown, sizeof shown, ", %llu shown, %llu not shown in the window",
                  (unsigned long long)st.images_shown, (unsigned long long)st.images_not_shown);
     if (st.images || s->y4m.running || s->win.running)
-        logf_(s, "rendered images: %llu received (%.1f fps), %llu written, %llu not written%s",
-              (unsigned long long)st.images, st.image_fps, (unsigned long long)st.images_written,
-              (unsigned long long)st.images_dropped, shown);
+        server_log(s, "rendered images: %llu received (%.1f fps), %llu written, %llu not written%s",
+                   (unsigned long long)st.images, st.image_fps,
+                   (unsigned long long)st.images_written, (unsigned long long)st.images_dropped,
+                   shown);
 }
 
 int rf_server_run(rf_server *s)
@@ -1212,10 +963,11 @@ int rf_server_run(rf_server *s)
     s->status_ns = s->start_ns + 5000000000ll;
     s->stdin_open = s->opt.keys;
     if (s->listener)
-        logf_(s, "listening on %s", s->addr_text);
+        server_log(s, "listening on %s", s->addr_text);
     if (s->voice)
-        logf_(s, "voice: %s%s", s->opt.voice_files ? "playing " : "listening to the microphone",
-              s->opt.voice_files ? s->opt.voice_files : "");
+        server_log(s, "voice: %s%s",
+                   s->opt.voice_files ? "playing " : "listening to the microphone",
+                   s->opt.voice_files ? s->opt.voice_files : "");
     while (!s->stop) {
         int64_t now = rf_mono_ns();
         if (!s->source && !s->source_ended && now >= s->source_retry_ns)
@@ -1224,7 +976,7 @@ int rf_server_run(rf_server *s)
         if (s->voice && !s->voice_started && !source_held(s)) {
             s->voice_started = 1;
             if (server_voice_start(s->voice) < 0)
-                log_error(s, "voice");
+                server_log_error(s, "voice");
         }
         /* Fixed slots, then each client's read and write slots. */
         struct pollfd pfd[5 + 2 * MAX_CLIENTS];
@@ -1265,7 +1017,7 @@ int rf_server_run(rf_server *s)
         }
         int n = poll(pfd, (nfds_t)np, timeout);
         if (n < 0 && errno != EINTR) {
-            logf_(s, "poll: %s", strerror(errno));
+            server_log(s, "poll: %s", strerror(errno));
             break;
         }
         if (n > 0 && (pfd[0].revents & POLLIN)) {
@@ -1314,7 +1066,7 @@ int rf_server_run(rf_server *s)
                 client_kill(s->clients[i], "no valid token");
         reap_clients(s);
         if (s->opt.timeout_s > 0 && (double)(now - s->start_ns) >= s->opt.timeout_s * 1e9) {
-            logf_(s, "timeout after %.1f s", s->opt.timeout_s);
+            server_log(s, "timeout after %.1f s", s->opt.timeout_s);
             s->stop = 1;
         }
         if (s->opt.idle_stop_s > 0 && s->last_frame_ns &&
@@ -1385,7 +1137,7 @@ void rf_server_free(rf_server *s)
     rf_vmc_out_free(s->vmc);
     y4m_close(&s->y4m);
     frames_window_close(&s->win);
-    msg_release(s->hello);
+    server_msg_release(s->hello);
     msg_pool_drain(&s->pool);
     if (s->frame_ready)
         rf_frame_dispose(&s->frame);

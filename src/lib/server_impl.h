@@ -1,0 +1,140 @@
+/*
+ * server_impl.h - the server's state and the helpers its files share:
+ * server.c (the loop, clients, sources, voice, the window) and
+ * server_record.c (recording control and the frames it writes).
+ */
+#ifndef REFLECTA_SERVER_IMPL_H
+#define REFLECTA_SERVER_IMPL_H
+
+#include <signal.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "reflecta/filter.h"
+#include "reflecta/format.h"
+#include "reflecta/protocol.h"
+#include "reflecta/server.h"
+#include "reflecta/source.h"
+#include "reflecta/transport.h"
+#include "reflecta/vmc_out.h"
+
+#include "frames_out.h"
+#include "frames_window.h"
+#include "server_voice.h"
+
+#define MAX_CLIENTS     64
+#define AUTH_TIMEOUT_NS 5000000000ll
+#define DRAIN_NS        1000000000ll
+#define READ_BUDGET     (8u << 20) /* bytes read from one client per loop turn */
+
+/* ---- shared messages ---- */
+
+/* Encoded messages are shared by every client's ring (reference counted)
+ * and recycled through a pool: a fresh heap buffer per frame costs page
+ * faults, which a live loop should not pay. */
+typedef struct msg_pool msg_pool;
+
+typedef struct msg_t {
+    int refs;
+    size_t len, cap;
+    uint8_t *data; /* length prefix + payload */
+    msg_pool *pool;
+    struct msg_t *next; /* in the pool */
+} msg_t;
+
+struct msg_pool {
+    msg_t *free;
+    size_t count;
+};
+
+/* ---- clients ---- */
+
+typedef struct {
+    rf_conn conn;
+    unsigned id;
+    msg_t **ring;
+    size_t cap, head, count, head_off;
+    uint64_t sent, dropped;
+    int authed;
+    int64_t connected_ns;
+    char role[32];
+    uint8_t *in;
+    size_t in_len, in_cap;
+    const char *dead; /* why it is to be dropped (at the next reap), or NULL */
+    uint64_t images;
+    uint64_t win_images;
+    int64_t win_start_ns;
+    double fps;
+} client;
+
+/* ---- the server ---- */
+
+struct rf_server {
+    rf_server_options opt;
+    char source_spec[512];
+    rf_source *source;
+    int64_t source_retry_ns;
+    int source_ended;
+    rf_take_meta meta;
+    rf_frame frame;
+    int frame_ready;
+    rf_chain *chain;
+    rf_listener *listener;
+    rf_addr addr;
+    char addr_text[300];
+    int wake[2];
+    volatile sig_atomic_t stop;
+    client *clients[MAX_CLIENTS];
+    size_t nclients;
+    unsigned next_id;
+    msg_t *hello;
+    msg_pool pool;
+    /* recording */
+    rf_writer *writer;
+    char rec_path[4096];
+    uint64_t rec_frames;
+    int64_t rec_t0;
+    int rec_started;
+    FILE *marks;
+    int rec_error;
+    /* stop conditions */
+    int64_t start_ns, first_frame_ns, last_frame_ns;
+    int64_t first_t_us;
+    int started;
+    int64_t status_ns;
+    rf_vmc_out *vmc;
+    y4m_writer y4m;
+    frames_window win;
+    int win_logged;      /* the first image shown was reported */
+    char win_first[160]; /* what the latest image offered is, until then */
+    rf_server_stats st;
+    int stdin_open;
+    int ran;
+    int64_t fanout_sum_ns, fanout_max_ns;
+    uint64_t fanout_n;
+    server_voice *voice;
+    int voice_started;
+};
+
+/* Events and the summary, one line each, to opt.log. */
+void server_log(rf_server *s, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+/* "what: " and the last error's text. */
+void server_log_error(rf_server *s, const char *what);
+/* A message encoded once (NULL when out of memory), queued to every
+ * authenticated client, and released by its owner with server_msg_release. */
+msg_t *server_encode(rf_server *s, const rf_message *msg, const rf_frame *frame,
+                     const rf_take_meta *meta);
+void server_broadcast(rf_server *s, msg_t *m);
+void server_msg_release(msg_t *m);
+
+/* server_record.c: a recording event to every client; a frame into the
+ * running recording (its time from the recording's first frame). */
+void server_record_event(rf_server *s, rf_record_event_type type, const char *label,
+                         const char *text);
+void server_record_frame(rf_server *s, rf_frame *f);
+
+#endif
