@@ -246,6 +246,11 @@ rf_quat rf_face_head_from_ypr(float yaw, float pitch, float roll);
 int rf_face_head_apply(rf_body *body, const rf_take_meta *meta, const rf_face *face,
                        rf_quat offset);
 
+/* The channel a mirrored face reads for name: the first "Left" or "Right"
+ * in it swapped ("eyeBlinkLeft" <-> "eyeBlinkRight", "Blink_Left" <->
+ * "Blink_Right"); a name with neither is copied. */
+void rf_face_mirror_name(char *out, size_t size, const char *name);
+
 /* ---- synthetic face (face_synth.c) ---- */
 
 /*

@@ -795,6 +795,17 @@ int rf_face_sample(rf_face *out, const rf_take *take, int64_t t_us, rf_face_inte
     return rc;
 }
 
+void rf_face_mirror_name(char *out, size_t size, const char *name)
+{
+    const char *l = strstr(name, "Left"), *r = strstr(name, "Right");
+    if (l && (!r || l < r))
+        snprintf(out, size, "%.*sRight%s", (int)(l - name), name, l + 4);
+    else if (r)
+        snprintf(out, size, "%.*sLeft%s", (int)(r - name), name, r + 5);
+    else
+        snprintf(out, size, "%s", name);
+}
+
 /* ---- head pose ---- */
 
 rf_quat rf_face_head_from_ypr(float yaw, float pitch, float roll)

@@ -54,19 +54,11 @@ static void *y4m_main(void *arg)
     size_t work_cap = 0, planes_cap = 0;
     pthread_mutex_lock(&w->lock);
     for (;;) {
-        while (!w->box_full && !w->quit)
+        while (!w->box.full && !w->quit)
             pthread_cond_wait(&w->cond, &w->lock);
-        if (!w->box_full && w->quit)
-            break;
-        /* Take the image: swap buffers, so the loop never waits on us. */
-        uint8_t *t = work;
-        size_t tc = work_cap;
-        work = w->box;
-        work_cap = w->box_cap;
-        w->box = t;
-        w->box_cap = tc;
-        rf_image_header h = w->box_h;
-        w->box_full = 0;
+        rf_image_header h;
+        if (!image_box_take(&w->box, &work, &work_cap, &h, NULL))
+            break; /* quit, nothing waiting */
         pthread_mutex_unlock(&w->lock);
         int ok = 1;
         if (w->width == 0) {
@@ -129,24 +121,9 @@ void y4m_offer(y4m_writer *w, const rf_image_header *h, const uint8_t *px, size_
     if (!w->running)
         return;
     pthread_mutex_lock(&w->lock);
-    if (w->box_full)
-        w->dropped++;
-    if (w->box_cap < len) {
-        uint8_t *nb = realloc(w->box, len);
-        if (!nb) {
-            w->box_full = 0;
-            w->dropped++;
-            pthread_mutex_unlock(&w->lock);
-            return;
-        }
-        w->box = nb;
-        w->box_cap = len;
-    }
-    memcpy(w->box, px, len);
-    w->box_len = len;
-    w->box_h = *h;
-    w->box_full = 1;
-    pthread_cond_signal(&w->cond);
+    w->dropped += image_box_put(&w->box, h, px, len);
+    if (w->box.full)
+        pthread_cond_signal(&w->cond);
     pthread_mutex_unlock(&w->lock);
 }
 
@@ -160,7 +137,7 @@ void y4m_close(y4m_writer *w)
     pthread_mutex_unlock(&w->lock);
     pthread_join(w->thread, NULL);
     fclose(w->fp);
-    free(w->box);
+    image_box_free(&w->box);
     pthread_mutex_destroy(&w->lock);
     pthread_cond_destroy(&w->cond);
     w->running = 0;

@@ -11,6 +11,8 @@
 
 #include "reflecta/protocol.h"
 
+#include "image_box.h"
+
 typedef struct {
     pthread_t thread;
     pthread_mutex_t lock;
@@ -19,11 +21,7 @@ typedef struct {
     FILE *fp;
     char path[4096];
     float fps;
-    /* mailbox: one image waiting */
-    uint8_t *box;
-    size_t box_cap, box_len;
-    rf_image_header box_h;
-    int box_full;
+    image_box box; /* one image waiting */
     /* the file's size, fixed by the first image */
     uint32_t width, height;
     int mono;

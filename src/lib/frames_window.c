@@ -335,7 +335,7 @@ static void *fwin_main(void *arg)
     for (;;) {
         int redraw = fwin_events(w, &v);
         pthread_mutex_lock(&w->lock);
-        if (!w->box_full && !w->quit && !redraw) {
+        if (!w->box.full && !w->quit && !redraw) {
             struct timespec ts;
             clock_gettime(CLOCK_MONOTONIC, &ts);
             ts.tv_nsec += FWIN_WAIT_NS;
@@ -349,20 +349,11 @@ static void *fwin_main(void *arg)
             pthread_mutex_unlock(&w->lock);
             break;
         }
-        int got = w->box_full;
-        rf_image_header h = w->box_h;
+        rf_image_header h;
         double fps = w->box_fps;
-        if (got) {
-            /* Take the image: swap buffers, so the loop never waits on us. */
-            uint8_t *t = work;
-            size_t tc = work_cap;
-            work = w->box;
-            work_cap = w->box_cap;
-            w->box = t;
-            w->box_cap = tc;
-            w->box_full = 0;
+        int got = image_box_take(&w->box, &work, &work_cap, &h, NULL);
+        if (got)
             memcpy(client, w->box_client, sizeof client);
-        }
         pthread_mutex_unlock(&w->lock);
         int fresh = 0;
         if (got && fwin_upload(&v, &h, work) == 0) {
@@ -440,27 +431,12 @@ void frames_window_offer(frames_window *w, const rf_image_header *h, const uint8
     if (!w->running)
         return;
     pthread_mutex_lock(&w->lock);
-    if (w->box_full) {
-        w->not_shown++;
-        w->box_full = 0;
+    w->not_shown += image_box_put(&w->box, h, px, len);
+    if (w->box.full) {
+        snprintf(w->box_client, sizeof w->box_client, "%s", client ? client : "");
+        w->box_fps = fps;
+        pthread_cond_signal(&w->cond);
     }
-    if (w->box_cap < len) {
-        uint8_t *nb = realloc(w->box, len);
-        if (!nb) {
-            w->not_shown++;
-            pthread_mutex_unlock(&w->lock);
-            return;
-        }
-        w->box = nb;
-        w->box_cap = len;
-    }
-    memcpy(w->box, px, len);
-    w->box_len = len;
-    w->box_h = *h;
-    snprintf(w->box_client, sizeof w->box_client, "%s", client ? client : "");
-    w->box_fps = fps;
-    w->box_full = 1;
-    pthread_cond_signal(&w->cond);
     pthread_mutex_unlock(&w->lock);
 }
 
@@ -487,8 +463,7 @@ void frames_window_close(frames_window *w)
     pthread_cond_signal(&w->cond);
     pthread_mutex_unlock(&w->lock);
     pthread_join(w->thread, NULL);
-    free(w->box);
-    w->box = NULL;
+    image_box_free(&w->box);
     pthread_mutex_destroy(&w->lock);
     pthread_cond_destroy(&w->cond);
     w->running = 0;

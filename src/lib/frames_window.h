@@ -13,6 +13,8 @@
 
 #include "reflecta/protocol.h"
 
+#include "image_box.h"
+
 typedef struct {
     pthread_t thread;
     pthread_mutex_t lock;
@@ -23,13 +25,9 @@ typedef struct {
     int ready;
     char error[256];
     char driver[96]; /* "x11, opengl" */
-    /* mailbox: the latest image, newer replaces older */
-    uint8_t *box;
-    size_t box_cap, box_len;
-    rf_image_header box_h;
+    image_box box;   /* the latest image, newer replaces older */
     char box_client[96];
     double box_fps;
-    int box_full;
     int closed; /* the window was closed, or Escape / q pressed in it */
     uint64_t shown, not_shown;
 } frames_window;

@@ -11,6 +11,7 @@
 #include <lo/lo.h>
 
 #include "reflecta/error.h"
+#include "reflecta/face.h"
 #include "reflecta/kinect.h"
 #include "reflecta/skeleton.h"
 #include "reflecta/solve_live.h"
@@ -104,19 +105,6 @@ static size_t kinect_blends(blend *out, const float *w)
     out[n++] = (blend){"mouthLowerDownLeft", clamp01(w[RF_KF_LOWERLIP_DEPRESSOR_LEFT])};
     out[n++] = (blend){"mouthLowerDownRight", clamp01(w[RF_KF_LOWERLIP_DEPRESSOR_RIGHT])};
     return n;
-}
-
-/* A blend shape's name, Left and Right swapped when mirrored. */
-static void blend_name(char *out, size_t size, const char *name, int mirror)
-{
-    const char *l = mirror ? strstr(name, "Left") : NULL,
-               *r = mirror ? strstr(name, "Right") : NULL;
-    if (l && (!r || l < r))
-        snprintf(out, size, "%.*sRight%s", (int)(l - name), name, l + 4);
-    else if (r)
-        snprintf(out, size, "%.*sLeft%s", (int)(r - name), name, r + 5);
-    else
-        snprintf(out, size, "%s", name);
 }
 
 /* ---- the export frame to Unity's ---- */
@@ -274,7 +262,10 @@ int rf_vmc_out_send(rf_vmc_out *v, const rf_frame *frame, const rf_take_meta *me
         }
         for (size_t i = 0; i < n; i++) {
             char name[48];
-            blend_name(name, sizeof name, blends[i].name, v->mirror);
+            if (v->mirror)
+                rf_face_mirror_name(name, sizeof name, blends[i].name);
+            else
+                snprintf(name, sizeof name, "%s", blends[i].name);
             m = lo_message_new();
             lo_message_add_string(m, name);
             lo_message_add_float(m, blends[i].value);

@@ -260,19 +260,6 @@ static int view_set_body(rf_view *v, const rf_take_meta *meta, const rf_frame *f
 
 /* ---- face ---- */
 
-/* The face channel a mirrored avatar reads for source: Left and Right
- * swapped ("Blink_Left" <-> "Blink_Right", "eyeBlinkLeft" <-> ...). */
-static void view_mirror_name(char *out, size_t size, const char *src)
-{
-    const char *l = strstr(src, "Left"), *r = strstr(src, "Right");
-    if (l && (!r || l < r))
-        snprintf(out, size, "%.*sRight%s", (int)(l - src), src, l + 4);
-    else if (r)
-        snprintf(out, size, "%.*sLeft%s", (int)(r - src), src, r + 5);
-    else
-        snprintf(out, size, "%s", src);
-}
-
 static int view_face_same(const rf_view *v, const rf_take_meta *meta)
 {
     return v->face_ready && v->face_in.face_set == meta->face_set &&
@@ -313,7 +300,7 @@ static int view_face_prepare(rf_view *v, const rf_take_meta *meta)
         const av_morph_rule *rule = &v->av.rules[r];
         char src[AV_NAME];
         if (v->opt.mirror)
-            view_mirror_name(src, sizeof src, rule->source);
+            rf_face_mirror_name(src, sizeof src, rule->source);
         else
             snprintf(src, sizeof src, "%s", rule->source);
         int ch = -1;
