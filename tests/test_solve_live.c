@@ -209,6 +209,53 @@ static void test_restarts(void)
     rf_take_dispose(&take);
 }
 
+/* A face tracker's head yaw turns the Head bone: Ges01 played three times
+ * in a row with a face whose head yaws +-0.4 rad (period 2 s), through the
+ * live solve, compared once the rest pose and offsets are held (after 5 s). */
+static void test_head_from_face(void)
+{
+    rf_take one, take;
+    REQUIRE(read_take(&one, "Ges01_wavehand.csv") == 0);
+    rf_take_meta_set_face(&one.meta, RF_FACE_KINECT17);
+    REQUIRE(rf_take_init(&take, &one.meta) == 0);
+    int64_t span = one.frames[one.count - 1].t_us - one.frames[0].t_us + 33333;
+    for (int k = 0; k < 3; k++)
+        for (size_t f = 0; f < one.count; f++) {
+            CHECK(rf_take_append(&take, &one.frames[f]) == 0);
+            take.frames[take.count - 1].t_us += k * span;
+        }
+    rf_take_dispose(&one);
+    rf_live_solver *ls;
+    REQUIRE(rf_live_solver_create(&ls, &take.meta, "mecanim", NULL) == 0);
+    int head = rf_rig_find(rf_live_solver_rig(ls), "Head");
+    REQUIRE(head > 0);
+    double sxy = 0, sxx = 0, syy = 0;
+    size_t n = 0;
+    for (size_t f = 0; f < take.count; f++) {
+        rf_frame *fr = &take.frames[f];
+        double yaw = 0.4 * sin(2.0 * RF_PI * (double)fr->t_us / 2e6);
+        fr->flags |= RF_FRAME_FACE;
+        fr->face.has_head = 1;
+        fr->face.head_rot = rf_quat_from_axis_angle(rf_vec3_make(0, 1, 0), (float)yaw);
+        rf_pose pose;
+        CHECK(rf_live_solver_update(ls, fr, 0, &pose) == 1);
+        rf_quat q = pose.local[head];
+        double got = 2.0 * atan2((double)q.y, (double)q.w); /* its turn about the neck */
+        if (fr->t_us - take.frames[0].t_us > 5500000) {
+            sxy += got * yaw;
+            sxx += yaw * yaw;
+            syy += got * got;
+            n++;
+        }
+    }
+    double r = sxy / sqrt(sxx * syy), gain = sxy / sxx;
+    printf("  head yaw: correlation %.3f, gain %.2f over %zu frames\n", r, gain, n);
+    CHECK(r > 0.9);
+    CHECK(gain > 0.7 && gain < 1.3);
+    rf_live_solver_free(ls);
+    rf_take_dispose(&take);
+}
+
 static void test_bad_arguments(void)
 {
     rf_take_meta meta;
@@ -225,6 +272,7 @@ int main(void)
 {
     RUN(test_capture);
     RUN(test_restarts);
+    RUN(test_head_from_face);
     RUN(test_bad_arguments);
     return TEST_EXIT();
 }
