@@ -8,7 +8,8 @@
  * by the reader), through the espeak-ng and sox command lines as REFERENCE
  * 4 prescribes (when both are installed), and as one stream with noise fed
  * in 20 ms chunks. Every step is deterministic: the same audio gives the
- * same scores.
+ * same scores, whatever the decoder heard before. All 12 commands in
+ * several voices are it_voice_words.sh's.
  */
 #include <stdint.h>
 #include <time.h>
@@ -261,6 +262,76 @@ static void test_recognize_library_speech(void)
     expect_nothing(p);
     REQUIRE(synth_wav("start the engine", test_tmp_path(p, sizeof p, "lib_engine.wav")) == 0);
     expect_nothing(p);
+}
+
+/* Writes text as the library synthesises it, with pad seconds of digital
+ * silence before and after it (what sox's pad effect adds). */
+static int synth_wav_padded(const char *text, double pad, const char *path)
+{
+    rf_speech_result r;
+    if (rf_speech_synth(speech, text, &r) < 0)
+        return -1;
+    size_t zeros = (size_t)(pad * r.rate);
+    int16_t *buf = calloc(r.count + 2 * zeros, sizeof *buf);
+    int rc = -1;
+    if (buf) {
+        rf_speech_result padded = r;
+        memcpy(buf + zeros, r.samples, r.count * sizeof *buf);
+        padded.samples = buf;
+        padded.count = r.count + 2 * zeros;
+        rc = rf_speech_write_wav(&padded, path);
+        free(buf);
+    }
+    rf_speech_result_dispose(&r);
+    return rc;
+}
+
+/*
+ * Issue #9: "down" was heard as "up" (and rejected) once the audio had
+ * digital silence around it, as REFERENCE 4's padding gives: the front end
+ * turned the zeros into its log floor and the silence model took the "n".
+ */
+static void test_recognize_down(void)
+{
+    char p[1024];
+    REQUIRE(synth_wav("down", test_tmp_path(p, sizeof p, "lib_down.wav")) == 0);
+    expect_command(p, RF_VOICE_DOWN);
+    REQUIRE(synth_wav_padded("down", 0.3, test_tmp_path(p, sizeof p, "lib_down_pad.wav")) == 0);
+    expect_command(p, RF_VOICE_DOWN);
+    REQUIRE(synth_wav_padded("up", 0.3, test_tmp_path(p, sizeof p, "lib_up_pad.wav")) == 0);
+    expect_command(p, RF_VOICE_UP);
+}
+
+/*
+ * The same audio gives the same event however often it is decoded and
+ * whatever came before: PocketSphinx keeps a noise estimate from one
+ * utterance to the next unless told a new stream starts.
+ */
+static void test_deterministic(void)
+{
+    char down[1024], other[1024];
+    rf_voice_event_list a = {0}, b = {0}, c = {0};
+    REQUIRE(synth_wav_padded("down", 0.3, test_tmp_path(down, sizeof down, "det_down.wav")) == 0);
+    REQUIRE(synth_wav("hello world", test_tmp_path(other, sizeof other, "det_other.wav")) == 0);
+    CHECK(rf_voice_recognize_file(voice, down, &a) >= 0);
+    CHECK(rf_voice_recognize_file(voice, down, &b) >= 0);
+    CHECK(rf_voice_recognize_file(voice, other, &c) >= 0);
+    rf_voice_event_list_dispose(&c);
+    CHECK(rf_voice_recognize_file(voice, down, &c) >= 0);
+    CHECK(a.count == 1 && b.count == 1 && c.count == 1);
+    if (a.count == 1 && b.count == 1 && c.count == 1) {
+        printf("    \"down\" three times: score %ld/%ld/%ld, phone loop %ld/%ld/%ld\n",
+               (long)a.items[0].score, (long)b.items[0].score, (long)c.items[0].score,
+               (long)a.items[0].phone_score, (long)b.items[0].phone_score,
+               (long)c.items[0].phone_score);
+        CHECK(a.items[0].score == b.items[0].score && a.items[0].score == c.items[0].score);
+        CHECK(a.items[0].phone_score == b.items[0].phone_score &&
+              a.items[0].phone_score == c.items[0].phone_score);
+        CHECK(a.items[0].confidence == c.items[0].confidence);
+    }
+    rf_voice_event_list_dispose(&a);
+    rf_voice_event_list_dispose(&b);
+    rf_voice_event_list_dispose(&c);
 }
 
 /* REFERENCE 4: espeak-ng -v en-us+m3 -s 130, then sox to 16 kHz mono 16-bit
@@ -529,6 +600,8 @@ int main(void)
     RUN(test_say_sentence);
     RUN(test_speech_errors);
     RUN(test_recognize_library_speech);
+    RUN(test_recognize_down);
+    RUN(test_deterministic);
     RUN(test_recognize_reference_pipeline);
     RUN(test_stream);
     RUN(test_wav_layouts);

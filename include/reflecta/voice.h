@@ -7,9 +7,9 @@
  * An energy endpointer cuts the stream into utterances; each utterance is
  * decoded twice, once against the command grammar and once against a free
  * phone loop, and the command is accepted only when it explains the audio
- * better than the phone loop does (see rf_voice_event.confidence). So
- * speech outside the grammar ("stop the car") triggers nothing instead of
- * the nearest command.
+ * nearly as well as the phone loop does (see rf_voice_event.confidence).
+ * So speech outside the grammar ("stop the car") triggers nothing instead
+ * of the nearest command.
  *
  * The grammar, in JSGF, is rf_voice_grammar(); its phrases are the
  * rf_voice_command values below. The acoustic model and dictionary are
@@ -50,11 +50,15 @@ typedef struct {
     rf_voice_command command; /* RF_VOICE_NONE when rejected */
     char text[64];            /* what the grammar heard ("" when nothing) */
     /*
-     * sigmoid(2 * r), r being the mean log-likelihood ratio, in nats a
-     * frame of the command's words, of the grammar's best path over the
-     * phone loop's. 0.5 means "as likely as unconstrained phones"; above,
-     * the grammar explains the audio better. 0 when the grammar found no
-     * path at all.
+     * sigmoid(2 * (r + 4)), r being the log-likelihood ratio, in nats a
+     * frame, of the grammar's best path over the phone loop's: for the
+     * whole utterance per frame of the command's words, and for each word
+     * on its own frames, whichever is lower. The phone loop can follow any
+     * phone sequence, so r is about 0 at best; 0.5 means the command
+     * explains the audio 4 nats a frame worse than free phones do
+     * (synthetic speech of the commands scores about -4 ... +2, other
+     * speech mostly below -4).
+     * 0 when the grammar found no path at all.
      */
     float confidence;
     int accepted;        /* confidence >= the threshold and a command */

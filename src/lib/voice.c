@@ -5,13 +5,46 @@
  * Why two searches. A grammar decoder always returns the grammar path
  * nearest to what it heard, so "stop the car" comes out as some command.
  * Each utterance is therefore decoded a second time by a free loop of the
- * model's 39 phones. On in-grammar speech the command path scores about as
- * well as (usually better than, thanks to the word models) the phone
- * loop; on other speech the phone loop wins clearly. The difference, per
- * frame, is a log-likelihood ratio, and its sign is what the default
- * threshold 0.5 tests. ps_get_prob() gives nothing here: with a grammar of
- * disjoint phrases the lattice has no competitors and the posterior of the
- * best path is always 1.
+ * model's 39 phones. Every command path is also a path of the phone loop
+ * (the same triphones, one phone a word), so the loop always scores at
+ * least as well; what tells a command from other speech is by how much.
+ * That difference, per frame of the command's words, is a log-likelihood
+ * ratio r, about 0 or below (the loop's beam and word insertion penalty
+ * leave it a little room above): near 0 when the command's phones are
+ * about the best explanation of the audio, far below on other speech,
+ * which the grammar can only cover with the wrong phones. It is taken for the utterance and
+ * for each word of the command on its own frames, and the worst counts, so
+ * "start the engine" does not pass as "start recording" on the strength of
+ * "start". ps_get_prob() gives nothing here:
+ * with a grammar of disjoint phrases the lattice has no competitors and
+ * the posterior of the best path is always 1.
+ *
+ * The two scores are comparable only because of four settings:
+ *   - -compallsen yes: PocketSphinx scores each frame relative to the best
+ *     senone it evaluated, and otherwise evaluates only the senones its
+ *     search has active, a different set in each search; the difference
+ *     of two such path scores is not a likelihood ratio at all (a short
+ *     command could score above a phone loop that fits the audio better).
+ *     With every senone evaluated both passes share one reference a frame.
+ *   - -silprob 1: the silence word is free. Its default price (0.005, times
+ *     the language weight 6.5: 34 nats a silence) was paid by the grammar
+ *     at both ends of every utterance but avoided by the phone loop, which
+ *     covers silence with stop closures; that alone took 1.7 nats a frame
+ *     off a padded one-syllable command, and made the confidence depend on
+ *     how much silence the endpointer kept.
+ *   - a noise floor (voice_floor): espeak-ng and sox write digital zeros
+ *     (leading and trailing silence, stop closures, padding), and with
+ *     dithering off the front end turns a zero frame into its log floor,
+ *     features no training recording has. Batch CMN then shifts every
+ *     frame, and the silence model swallows the quiet end of a word: the
+ *     "n" of "down", leaving "up" as the best command. PocketSphinx's own
+ *     -dither draws from one generator for the whole process (the two
+ *     passes would see different audio); instead each utterance gets the
+ *     same pseudo-random white noise, only as much as lifts its quietest
+ *     10 ms to about -64 dBFS, so a microphone's own noise is left alone.
+ *   - ps_start_stream before each pass: ps_start_utt keeps the front end's
+ *     noise estimate (-remove_noise), so each pass started from what the
+ *     one before left, and the same audio decoded twice scored differently.
  *
  * Why an own endpointer. The model's feature parameters ask for batch
  * cepstral mean normalisation, so an utterance is decoded whole; cutting
@@ -96,10 +129,40 @@ static const char *const voice_phones[] = {
 #define EP_REL_DB     12.0 /* ... and this far above the noise floor */
 #define EP_RING       (EP_MARGIN + EP_START)
 
-/* Slope of the confidence's sigmoid, per nat a frame. */
-#define VOICE_CONF_SLOPE 2.0
+/*
+ * The confidence is sigmoid(VOICE_CONF_SLOPE * (r - VOICE_CONF_CENTER)), r
+ * the log-likelihood ratio of the command over the phone loop in nats a
+ * frame (see the top of this file). The centre is where 0.5, the default
+ * threshold, falls: the command's words may explain the audio this much
+ * worse than the best phone sequence does. On 13 espeak-ng voices and
+ * speeds (it_voice_words.sh has three) the 12 commands came to -3.7 ...
+ * +2.2, the worst always "up" (two phones, both of which espeak-ng says
+ * unlike the model); "stop the car", "hello world" and "banana" to -4.1
+ * and below, except in three fast or variant voices that hear "banana" or
+ * "hello world" as a command at -3.8 ... -3.5. Natural speech fits the
+ * word models better than synthetic speech does, so a stricter threshold
+ * may suit a real microphone.
+ */
+#define VOICE_CONF_SLOPE  2.0
+#define VOICE_CONF_CENTER (-4.0)
 /* Frames below which the ratio is not divided further (short words). */
 #define VOICE_MIN_FRAMES 10
+/* The noise floor an utterance is lifted to: mean square of a 10 ms frame
+ * (RMS 20.6 of 32768, -64 dBFS). */
+#define VOICE_FLOOR_MS (20.6 * 20.6)
+
+/* A segment of a decoded path: frames sf..ef, acoustic score, and whether
+ * it is a word (not silence or a filler). */
+typedef struct {
+    int sf, ef;
+    int32_t ascr;
+    int word;
+} voice_seg;
+
+typedef struct {
+    voice_seg *items;
+    size_t count, cap;
+} voice_seg_list;
 
 struct rf_voice {
     ps_decoder_t *ps;
@@ -122,6 +185,11 @@ struct rf_voice {
     int16_t *utt;     /* the utterance so far */
     size_t utt_len, utt_cap;
     size_t speech_end; /* utt_len after the last loud frame */
+
+    /* decoding */
+    int16_t *dec; /* the utterance as decoded (voice_floor) */
+    size_t dec_cap;
+    voice_seg_list cmd_segs, phone_segs; /* the two passes' paths */
 
     rf_voice_event_list *collect; /* rf_voice_recognize_file's output */
     int collect_err;
@@ -258,8 +326,11 @@ int rf_voice_create(rf_voice **out, const rf_voice_options *opt)
 
     /* PocketSphinx logs through one process-wide handle. */
     err_set_logfp(o.verbose ? stderr : NULL);
+    /* -compallsen and -silprob make the two passes' scores comparable, and
+     * -dither is voice_floor's job: see the top of this file. */
     v->config = cmd_ln_init(NULL, ps_args(), TRUE, "-hmm", o.hmm, "-dict", o.dict, "-samprate",
-                            "16000", "-remove_silence", "no", "-dither", "no", NULL);
+                            "16000", "-remove_silence", "no", "-dither", "no", "-compallsen", "yes",
+                            "-silprob", "1.0", NULL);
     if (!v->config) {
         err = rf_error_set(RF_EINVAL, NULL, 0, 0, "PocketSphinx refused its configuration");
         goto done;
@@ -299,17 +370,27 @@ void rf_voice_free(rf_voice *v)
     if (v->config)
         cmd_ln_free_r(v->config);
     free(v->utt);
+    free(v->dec);
+    free(v->cmd_segs.items);
+    free(v->phone_segs.items);
     free(v);
 }
 
 /* ---- decoding one utterance ---- */
 
-/* One pass over the utterance with a search; 1 with a path, 0 without. */
+/*
+ * One pass over the utterance with a search: 1 with a path, 0 without.
+ * The path's segments go to *segs.
+ */
 static int voice_pass(rf_voice *v, const char *search, const int16_t *s, size_t n, int32_t *score,
-                      int *frames, char *text, size_t cap)
+                      voice_seg_list *segs, char *text, size_t cap)
 {
     int32 sc = 0;
-    if (ps_set_search(v->ps, search) < 0 || ps_start_utt(v->ps) < 0)
+    segs->count = 0;
+    /* ps_start_stream resets the front end's noise estimate, which
+     * ps_start_utt keeps: without it each pass would start from what the
+     * previous one left, and no two decodes of the same audio would agree. */
+    if (ps_set_search(v->ps, search) < 0 || ps_start_stream(v->ps) < 0 || ps_start_utt(v->ps) < 0)
         return rf_error_set(RF_EINVAL, NULL, 0, 0, "PocketSphinx cannot start search %s", search);
     int rc = ps_process_raw(v->ps, s, n, FALSE, TRUE);
     if (ps_end_utt(v->ps) < 0 || rc < 0)
@@ -320,16 +401,57 @@ static int voice_pass(rf_voice *v, const char *search, const int16_t *s, size_t 
     if (text)
         snprintf(text, cap, "%s", hyp);
     *score = (int32_t)sc;
-    *frames = 0;
     for (ps_seg_t *seg = ps_seg_iter(v->ps); seg; seg = ps_seg_next(seg)) {
         const char *w = ps_seg_word(seg);
         int sf = 0, ef = -1;
-        if (!w || w[0] == '<' || w[0] == '[' || w[0] == '+' || w[0] == '(')
-            continue;
+        int32 ascr = 0, lscr = 0, lback = 0;
         ps_seg_frames(seg, &sf, &ef);
-        *frames += ef - sf + 1;
+        ps_seg_prob(seg, &ascr, &lscr, &lback);
+        if (ef < sf)
+            continue;
+        if (segs->count == segs->cap) {
+            size_t c = segs->cap ? 2 * segs->cap : 32;
+            voice_seg *items = realloc(segs->items, c * sizeof *items);
+            if (!items) {
+                ps_seg_free(seg);
+                return rf_error_set(RF_ENOMEM, NULL, 0, 0, "no memory for a decoded path");
+            }
+            segs->items = items;
+            segs->cap = c;
+        }
+        voice_seg *g = &segs->items[segs->count++];
+        g->sf = sf;
+        g->ef = ef;
+        g->ascr = (int32_t)ascr;
+        g->word = w && w[0] != '<' && w[0] != '[' && w[0] != '+' && w[0] != '(';
     }
     return 1;
+}
+
+/* Frames of the words (not silences or fillers) of a path. */
+static int voice_word_frames(const voice_seg_list *segs)
+{
+    int frames = 0;
+    for (size_t i = 0; i < segs->count; i++)
+        if (segs->items[i].word)
+            frames += segs->items[i].ef - segs->items[i].sf + 1;
+    return frames;
+}
+
+/*
+ * The acoustic score the phone loop gives frames sf..ef: its segments'
+ * scores, a segment cut by the range counted pro rata.
+ */
+static double voice_phone_score(const voice_seg_list *phones, int sf, int ef)
+{
+    double sum = 0.0;
+    for (size_t i = 0; i < phones->count; i++) {
+        const voice_seg *p = &phones->items[i];
+        int lo = p->sf > sf ? p->sf : sf, hi = p->ef < ef ? p->ef : ef;
+        if (hi >= lo)
+            sum += (double)p->ascr * (double)(hi - lo + 1) / (double)(p->ef - p->sf + 1);
+    }
+    return sum;
 }
 
 static int voice_report(rf_voice *v, const rf_voice_event *ev)
@@ -351,29 +473,90 @@ static int voice_report(rf_voice *v, const rf_voice_event *ev)
     return 1;
 }
 
-static int voice_decode(rf_voice *v, const int16_t *s, size_t n, uint64_t at)
+/*
+ * Copies the utterance to v->dec with white noise added, just enough to
+ * bring its quietest 10 ms frame up to VOICE_FLOOR_MS (none when it is
+ * already there, as with a microphone's own noise). The noise is the same
+ * pseudo-random sequence for every utterance (a 32-bit LCG, triangular
+ * distribution), so a decode depends on nothing but its audio.
+ */
+static int voice_floor(rf_voice *v, const int16_t *s, size_t n)
+{
+    if (n > v->dec_cap) {
+        int16_t *d = realloc(v->dec, n * sizeof *d);
+        if (!d)
+            return rf_error_set(RF_ENOMEM, NULL, 0, 0, "no memory for an utterance");
+        v->dec = d;
+        v->dec_cap = n;
+    }
+    double quietest = -1.0;
+    for (size_t at = 0; at < n; at += EP_FRAME) {
+        size_t len = n - at < EP_FRAME ? n - at : EP_FRAME;
+        double e = 0.0;
+        for (size_t i = 0; i < len; i++)
+            e += (double)s[at + i] * (double)s[at + i];
+        if (quietest < 0.0 || e / (double)len < quietest)
+            quietest = e / (double)len;
+    }
+    double add = VOICE_FLOOR_MS - quietest;
+    /* The difference of two uniform variates on [0, 1) has variance 1/6. */
+    double amp = add > 0.0 ? sqrt(6.0 * add) : 0.0;
+    uint32_t state = 0x2545f491u;
+    for (size_t i = 0; i < n; i++) {
+        double x = s[i];
+        if (amp > 0.0) {
+            state = state * 1664525u + 1013904223u;
+            double a = (double)(state >> 8) / 16777216.0;
+            state = state * 1664525u + 1013904223u;
+            double b = (double)(state >> 8) / 16777216.0;
+            x = round(x + amp * (a - b));
+        }
+        v->dec[i] = (int16_t)(x > 32767.0 ? 32767.0 : x < -32768.0 ? -32768.0 : x);
+    }
+    return 0;
+}
+
+static int voice_decode(rf_voice *v, const int16_t *samples, size_t n, uint64_t at)
 {
     rf_voice_event ev;
-    int frames = 0, phone_frames = 0;
     memset(&ev, 0, sizeof ev);
     ev.time_s = (double)at / RF_VOICE_RATE;
     ev.end_s = (double)(at + n) / RF_VOICE_RATE;
 
-    int rc = voice_pass(v, "commands", s, n, &ev.score, &frames, ev.text, sizeof ev.text);
+    int rc = voice_floor(v, samples, n);
+    if (rc < 0)
+        return rc;
+    const int16_t *s = v->dec;
+
+    rc = voice_pass(v, "commands", s, n, &ev.score, &v->cmd_segs, ev.text, sizeof ev.text);
     if (rc < 0)
         return rc;
     if (rc == 0)
         return voice_report(v, &ev); /* no grammar path: confidence 0 */
-    rc = voice_pass(v, "phones", s, n, &ev.phone_score, &phone_frames, NULL, 0);
+    rc = voice_pass(v, "phones", s, n, &ev.phone_score, &v->phone_segs, NULL, 0);
     if (rc < 0)
         return rc;
     for (int c = 1; c < RF_VOICE_COMMAND_COUNT; c++)
         if (strcmp(ev.text, voice_commands[c].text) == 0)
             ev.command = (rf_voice_command)c;
     if (rc == 1) {
+        /* The utterance as a whole, per frame of the command's words ... */
+        int frames = voice_word_frames(&v->cmd_segs);
         double r = (double)(ev.score - ev.phone_score) * v->nats_per_unit /
                    (double)(frames > VOICE_MIN_FRAMES ? frames : VOICE_MIN_FRAMES);
-        ev.confidence = (float)(1.0 / (1.0 + exp(-VOICE_CONF_SLOPE * r)));
+        /* ... and each word against the phone loop on its own frames. */
+        for (size_t i = 0; i < v->cmd_segs.count; i++) {
+            const voice_seg *w = &v->cmd_segs.items[i];
+            if (!w->word)
+                continue;
+            int len = w->ef - w->sf + 1;
+            double rw = ((double)w->ascr - voice_phone_score(&v->phone_segs, w->sf, w->ef)) *
+                        v->nats_per_unit /
+                        (double)(len > VOICE_MIN_FRAMES ? len : VOICE_MIN_FRAMES);
+            if (rw < r)
+                r = rw;
+        }
+        ev.confidence = (float)(1.0 / (1.0 + exp(-VOICE_CONF_SLOPE * (r - VOICE_CONF_CENTER))));
     }
     /* No phone-loop path (never seen): stay conservative, confidence 0. */
     ev.accepted = ev.command != RF_VOICE_NONE && ev.confidence >= v->opt.threshold;
