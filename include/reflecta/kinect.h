@@ -66,6 +66,8 @@ int rf_kinect_joint_parent(int joint);
 int rf_kinect_joint_is_leaf(int joint);
 /* FaceShapeAnimations name ("JawOpen", ...), NULL when out of range. */
 const char *rf_kinect_face_unit_name(int unit);
+/* The same names as an array, in FaceShapeAnimations order. */
+extern const char *const rf_kinect_face_unit_names[RF_KF_COUNT];
 /* TrackingState name ("NotTracked", "Inferred", "Tracked"), or NULL. */
 const char *rf_tracking_name(int state);
 /* HandState name ("Unknown", "NotTracked", "Open", "Closed", "Lasso"), or NULL. */

@@ -245,24 +245,6 @@ static const rf_face_map_row vrm_rows[] = {
 
 /* ==== Kinect -> Kinect: the units as recorded ==== */
 
-static const char *const kinect_names[RF_KF_COUNT] = {"JawOpen",
-                                                      "LipPucker",
-                                                      "JawSlideRight",
-                                                      "LipStretcherRight",
-                                                      "LipStretcherLeft",
-                                                      "LipCornerPullerLeft",
-                                                      "LipCornerPullerRight",
-                                                      "LipCornerDepressorLeft",
-                                                      "LipCornerDepressorRight",
-                                                      "LeftcheekPuff",
-                                                      "RightcheekPuff",
-                                                      "LefteyeClosed",
-                                                      "RighteyeClosed",
-                                                      "RighteyebrowLowerer",
-                                                      "LefteyebrowLowerer",
-                                                      "LowerlipDepressorLeft",
-                                                      "LowerlipDepressorRight"};
-
 #define RAW(u)                                                                                     \
     {                                                                                              \
         RF_FACE_ROW_RAW, (int8_t)(u), -1, WHOLE, (int16_t)(u), 1.0f, "the unit as recorded"        \
@@ -280,8 +262,8 @@ static const rf_face_map maps[] = {
      arkit_rows, COUNT(arkit_rows), 0.01f},
     {"vrm", "VRM 1.0 expression presets, 0..1", RF_FACE_CUSTOM, vrm_names, COUNT(vrm_names),
      vrm_rows, COUNT(vrm_rows), 0.01f},
-    {"kinect", "the 17 Kinect units as recorded (raw SDK values)", RF_FACE_KINECT17, kinect_names,
-     COUNT(kinect_names), kinect_rows, COUNT(kinect_rows), 1.0f},
+    {"kinect", "the 17 Kinect units as recorded (raw SDK values)", RF_FACE_KINECT17,
+     rf_kinect_face_unit_names, RF_KF_COUNT, kinect_rows, COUNT(kinect_rows), 1.0f},
 };
 
 size_t rf_face_map_count(void)

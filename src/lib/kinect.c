@@ -16,23 +16,23 @@ static const char *const joint_names[RF_KJ_COUNT] = {
 static const int joint_parents[RF_KJ_COUNT] = {-1, 0,  20, 2, 20, 4,  5,  6, 20, 8, 9,  10, 0,
                                                12, 13, 14, 0, 16, 17, 18, 1, 7,  7, 11, 11};
 
-static const char *const face_names[RF_KF_COUNT] = {"JawOpen",
-                                                    "LipPucker",
-                                                    "JawSlideRight",
-                                                    "LipStretcherRight",
-                                                    "LipStretcherLeft",
-                                                    "LipCornerPullerLeft",
-                                                    "LipCornerPullerRight",
-                                                    "LipCornerDepressorLeft",
-                                                    "LipCornerDepressorRight",
-                                                    "LeftcheekPuff",
-                                                    "RightcheekPuff",
-                                                    "LefteyeClosed",
-                                                    "RighteyeClosed",
-                                                    "RighteyebrowLowerer",
-                                                    "LefteyebrowLowerer",
-                                                    "LowerlipDepressorLeft",
-                                                    "LowerlipDepressorRight"};
+const char *const rf_kinect_face_unit_names[RF_KF_COUNT] = {"JawOpen",
+                                                            "LipPucker",
+                                                            "JawSlideRight",
+                                                            "LipStretcherRight",
+                                                            "LipStretcherLeft",
+                                                            "LipCornerPullerLeft",
+                                                            "LipCornerPullerRight",
+                                                            "LipCornerDepressorLeft",
+                                                            "LipCornerDepressorRight",
+                                                            "LeftcheekPuff",
+                                                            "RightcheekPuff",
+                                                            "LefteyeClosed",
+                                                            "RighteyeClosed",
+                                                            "RighteyebrowLowerer",
+                                                            "LefteyebrowLowerer",
+                                                            "LowerlipDepressorLeft",
+                                                            "LowerlipDepressorRight"};
 
 const char *rf_kinect_joint_name(int joint)
 {
@@ -70,7 +70,7 @@ int rf_kinect_joint_is_leaf(int joint)
 
 const char *rf_kinect_face_unit_name(int unit)
 {
-    return unit >= 0 && unit < RF_KF_COUNT ? face_names[unit] : NULL;
+    return unit >= 0 && unit < RF_KF_COUNT ? rf_kinect_face_unit_names[unit] : NULL;
 }
 
 const char *rf_tracking_name(int state)
