@@ -19,25 +19,6 @@
 
 /* ---- helpers ---- */
 
-static char *slurp(const char *path)
-{
-    FILE *fp = fopen(path, "rb");
-    if (!fp)
-        return NULL;
-    fseek(fp, 0, SEEK_END);
-    long n = ftell(fp);
-    rewind(fp);
-    char *b = malloc((size_t)n + 1);
-    if (b && fread(b, 1, (size_t)n, fp) != (size_t)n) {
-        free(b);
-        b = NULL;
-    }
-    fclose(fp);
-    if (b)
-        b[n] = 0;
-    return b;
-}
-
 /* The take of path, with the synthetic face added when face is set. */
 static int read_take(rf_take *take, const char *path, int face)
 {
@@ -84,7 +65,7 @@ static char *export_text(const char *in_name, int face, const char *out_name,
     }
     if (err_out)
         *err_out = err;
-    return err == 0 ? slurp(out) : NULL;
+    return err == 0 ? test_slurp(out, NULL) : NULL;
 }
 
 /* strstr without the sanitizer's cost: ASan's strstr measures the whole
@@ -492,7 +473,7 @@ static void test_legacy_and_bodies(void)
     REQUIRE(text);
     test_tmp_path(a, sizeof a, "test_anim_two.body1.anim");
     test_tmp_path(b, sizeof b, "test_anim_two.body2.anim");
-    char *t1 = slurp(a), *t2 = slurp(b);
+    char *t1 = test_slurp(a, NULL), *t2 = test_slurp(b, NULL);
     CHECK(t1 && t2);
     if (t1 && t2) {
         /* OUT is body 1: the same curves, its own name. */
@@ -518,7 +499,7 @@ static void test_face_only_and_errors(void)
     test_tmp_path(out, sizeof out, "test_anim_face_only.anim");
     REQUIRE(write_take(&take, out, NULL) == 0);
     rf_take_dispose(&take);
-    char *text = slurp(out);
+    char *text = test_slurp(out, NULL);
     REQUIRE(text);
     CHECK(find(text, "\n  m_RotationCurves: []\n") != NULL);
     CHECK(count(text, "attribute: blendShape.") == 2 * 52); /* floats and editor curves */

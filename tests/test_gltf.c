@@ -131,26 +131,6 @@ static uint32_t rd_u32(const uint8_t *p)
     return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
 }
 
-static uint8_t *slurp(const char *path, size_t *len)
-{
-    FILE *fp = fopen(path, "rb");
-    if (!fp)
-        return NULL;
-    fseek(fp, 0, SEEK_END);
-    long n = ftell(fp);
-    rewind(fp);
-    uint8_t *b = malloc((size_t)n + 1);
-    if (b && fread(b, 1, (size_t)n, fp) != (size_t)n) {
-        free(b);
-        b = NULL;
-    }
-    fclose(fp);
-    if (b)
-        b[n] = 0;
-    *len = (size_t)n;
-    return b;
-}
-
 static int b64_value(int c)
 {
     const char *tab = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -163,7 +143,7 @@ static int doc_read(doc *d, const char *path)
 {
     size_t len;
     memset(d, 0, sizeof *d);
-    d->file = slurp(path, &len);
+    d->file = (uint8_t *)test_slurp(path, &len);
     if (!d->file)
         return -1;
     if (len >= 20 && rd_u32(d->file) == 0x46546C67u) {

@@ -131,26 +131,6 @@ static int file_size(const char *path, long *out)
     return 0;
 }
 
-static unsigned char *slurp(const char *path, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    long n;
-    unsigned char *buf;
-    if (!f || file_size(path, &n) != 0) {
-        if (f)
-            fclose(f);
-        return NULL;
-    }
-    buf = malloc((size_t)n + 1);
-    if (buf && fread(buf, 1, (size_t)n, f) != (size_t)n) {
-        free(buf);
-        buf = NULL;
-    }
-    fclose(f);
-    *len = (size_t)n;
-    return buf;
-}
-
 static int spit(const char *path, const void *data, size_t len)
 {
     FILE *f = fopen(path, "wb");
@@ -462,7 +442,7 @@ static void test_torn_tail_every_byte(void)
     test_tmp_path(path, sizeof path, "torn_src.mocap");
     test_tmp_path(cut, sizeof cut, "torn_cut.mocap");
     REQUIRE(write_with_ends(path, &take, &header_end, ends) == 16);
-    unsigned char *data = slurp(path, &len);
+    unsigned char *data = (unsigned char *)test_slurp(path, &len);
     REQUIRE(data != NULL);
     REQUIRE((long)len == ends[15]);
     for (long n = 0; n <= (long)len; n++) {
@@ -507,7 +487,7 @@ static void test_corruption(void)
     test_tmp_path(path, sizeof path, "corrupt_src.mocap");
     test_tmp_path(bad_path, sizeof bad_path, "corrupt.mocap");
     REQUIRE(write_with_ends(path, &take, &header_end, ends) == 8);
-    unsigned char *data = slurp(path, &len);
+    unsigned char *data = (unsigned char *)test_slurp(path, &len);
     REQUIRE(data != NULL);
     static const unsigned char flips[] = {0xff, 0x01, 0x80, 0x7f};
     size_t variants = 0;
@@ -547,7 +527,7 @@ static void check_appended_error(const unsigned char *extra, size_t n, const cha
     make_kinect_take(&take, 3);
     test_tmp_path(path, sizeof path, "append.mocap");
     REQUIRE(write_take(path, &take, 0) == 0);
-    unsigned char *data = slurp(path, &len);
+    unsigned char *data = (unsigned char *)test_slurp(path, &len);
     REQUIRE(data != NULL);
     unsigned char *more = realloc(data, len + n);
     REQUIRE(more != NULL);
@@ -853,7 +833,7 @@ static void test_protoc_decode(void)
              proto, path, out);
     CHECK(system(cmd) == 0);
     size_t len = 0;
-    char *text = (char *)slurp(out, &len);
+    char *text = test_slurp(out, &len);
     REQUIRE(text != NULL);
     text[len] = '\0';
     CHECK(strstr(text, "magic: \"reflecta.mocap\"") != NULL);
