@@ -63,10 +63,18 @@ pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 pkg_check_modules(EXPAT REQUIRED IMPORTED_TARGET expat)
 
 # ---- the library ----
-file(GLOB RF_LIB_SRCS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/lib/*.c)
+# One folder a stage (docs/design.md): core, io, filter, map, export, live, voice.
+set(RF_STAGES core io filter map export live voice)
+set(RF_LIB_SRCS)
+set(RF_STAGE_DIRS)
+foreach(stage ${RF_STAGES})
+  file(GLOB stage_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/${stage}/*.c)
+  list(APPEND RF_LIB_SRCS ${stage_srcs})
+  list(APPEND RF_STAGE_DIRS ${CMAKE_SOURCE_DIR}/src/${stage})
+endforeach()
 add_library(reflecta STATIC ${RF_LIB_SRCS} $<TARGET_OBJECTS:rf_proto>)
 target_include_directories(reflecta PUBLIC ${CMAKE_SOURCE_DIR}/include
-                           PRIVATE ${CMAKE_SOURCE_DIR}/src/lib ${RF_PROTO_OUT})
+                           PRIVATE ${RF_STAGE_DIRS} ${RF_PROTO_OUT})
 target_compile_options(reflecta PRIVATE ${RF_WARNINGS})
 target_link_libraries(reflecta PUBLIC PkgConfig::PROTOBUF_C Threads::Threads ${MATH_LIB})
 if(CJSON_FOUND)

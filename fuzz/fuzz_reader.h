@@ -10,7 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
-#include "../src/lib/io_impl.h"
+#include "../src/io/io_impl.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
