@@ -1,8 +1,8 @@
 /*
- * solve.c - the bone solve (solve.h): rest pose per take, swing and twist
- * per bone, hold and interpolation over untracked joints, finger curls
- * from hand states, and the reflecta-2015 calibrated path (its calibration
- * presets and files are calibration.c's).
+ * solve.c - the bone solve (solve.h): swing and twist per bone, hold and
+ * interpolation over untracked joints, finger curls from hand states, and
+ * the reflecta-2015 calibrated path (its calibration presets and files are
+ * calibration.c's; the rest pose is solve_rest.c's).
  *
  * The solve runs bone by bone (parents first) over all samples of a body,
  * not frame by frame: a bone's twist offset against the sensor is
@@ -16,6 +16,7 @@
 #include <string.h>
 
 #include "reflecta/error.h"
+#include "solve_priv.h"
 
 #define SOLVE_PI ((float)RF_PI)
 /* Twist from neighbours: the reference vector's share off the bone axis
@@ -48,12 +49,6 @@ static float wrap_angle(float a)
     return w - SOLVE_PI;
 }
 
-/* v without its component along the unit axis. */
-static rf_vec3 perp_part(rf_vec3 v, rf_vec3 axis)
-{
-    return rf_vec3_sub(v, rf_vec3_scale(axis, rf_vec3_dot(v, axis)));
-}
-
 /* Angle turning from onto to about the unit axis (both taken off it). */
 static float angle_about(rf_vec3 from, rf_vec3 to, rf_vec3 axis)
 {
@@ -66,7 +61,7 @@ static rf_vec3 any_perp(rf_vec3 axis)
     rf_vec3 e = fabsf(axis.x) < 0.6f   ? rf_vec3_make(1, 0, 0)
                 : fabsf(axis.y) < 0.6f ? rf_vec3_make(0, 1, 0)
                                        : rf_vec3_make(0, 0, 1);
-    return rf_vec3_normalize(perp_part(e, axis));
+    return rf_vec3_normalize(rf__perp_part(e, axis));
 }
 
 static float smoothstep(float lo, float hi, float x)
@@ -74,33 +69,6 @@ static float smoothstep(float lo, float hi, float x)
     float t = (x - lo) / (hi - lo);
     t = t < 0.0f ? 0.0f : t > 1.0f ? 1.0f : t;
     return t * t * (3.0f - 2.0f * t);
-}
-
-static int cmp_float(const void *a, const void *b)
-{
-    float x = *(const float *)a, y = *(const float *)b;
-    return (x > y) - (x < y);
-}
-
-/*
- * The robust centre of v[0..n) (reorders v; n > 0): the mean of the middle
- * 80% (a 10% trimmed mean), the median below 5 values. Kinect bone lengths
- * are often bimodal (a forearm measures 0.25 m most of a take and 0.31 m
- * while it points at the sensor): the median sits on the larger mode and
- * leaves the other phase several cm off, the trimmed mean balances them
- * and still ignores the glitches in the tails. On the kinect2_csv captures
- * it lowers both the mean and the 95th percentile FK error everywhere.
- */
-static float robust_centre(float *v, size_t n)
-{
-    qsort(v, n, sizeof *v, cmp_float);
-    if (n < 5)
-        return n % 2 ? v[n / 2] : 0.5f * (v[n / 2 - 1] + v[n / 2]);
-    size_t lo = n / 10, hi = n - lo;
-    double sum = 0.0;
-    for (size_t i = lo; i < hi; i++)
-        sum += (double)v[i];
-    return (float)(sum / (double)(hi - lo));
 }
 
 /*
@@ -198,299 +166,6 @@ rf_quat rf_solve_map_rotation(rf_quat q, int mirror)
 }
 
 /* ================================================================== */
-/* Body samples                                                        */
-/* ================================================================== */
-
-typedef struct {
-    size_t n, jc;
-    int64_t *t;
-    rf_joint *j;        /* n * jc, in the solve frame */
-    uint8_t (*hand)[4]; /* n x (state L, conf L, state R, conf R) */
-    int any_rot;        /* some joint carries an orientation */
-} body_samples;
-
-static void samples_free(body_samples *s)
-{
-    free(s->t);
-    free(s->j);
-    free(s->hand);
-    memset(s, 0, sizeof *s);
-}
-
-static const rf_body *frame_body(const rf_frame *f, uint64_t id)
-{
-    if (!(f->flags & RF_FRAME_BODY))
-        return NULL;
-    for (uint32_t b = 0; b < f->body_count; b++)
-        if (f->bodies[b].id == id && f->bodies[b].state != RF_TRACK_NOT_TRACKED &&
-            f->bodies[b].joints)
-            return &f->bodies[b];
-    return NULL;
-}
-
-size_t rf_take_body_ids(const rf_take *take, uint64_t *ids, size_t max)
-{
-    uint64_t seen[64];
-    size_t count = 0;
-    for (size_t f = 0; f < take->count; f++) {
-        const rf_frame *fr = &take->frames[f];
-        if (!(fr->flags & RF_FRAME_BODY))
-            continue;
-        for (uint32_t b = 0; b < fr->body_count; b++) {
-            if (fr->bodies[b].state == RF_TRACK_NOT_TRACKED)
-                continue;
-            uint64_t id = fr->bodies[b].id;
-            size_t k = 0;
-            while (k < count && k < 64 && seen[k] != id)
-                k++;
-            if (k < count || count >= 64)
-                continue;
-            seen[count] = id;
-            if (count < max)
-                ids[count] = id;
-            count++;
-        }
-    }
-    return count;
-}
-
-static int samples_collect(body_samples *s, const rf_take *take, uint64_t id, int mirror)
-{
-    int kinect = take->meta.joint_set == RF_JOINTS_KINECT2;
-    size_t jc = take->meta.joint_count, n = 0;
-    memset(s, 0, sizeof *s);
-    if (kinect && jc != RF_KJ_COUNT)
-        return rf_error_set(RF_EINVAL, NULL, 0, 0, "Kinect take with %zu joints", jc);
-    for (size_t f = 0; f < take->count; f++)
-        n += frame_body(&take->frames[f], id) != NULL;
-    if (n == 0)
-        return rf_error_set(RF_ENOTFOUND, NULL, 0, 0, "body %llu never appears in the take",
-                            (unsigned long long)id);
-    s->t = malloc(n * sizeof *s->t);
-    s->j = malloc(n * jc * sizeof *s->j);
-    s->hand = malloc(n * sizeof *s->hand);
-    if (!s->t || !s->j || !s->hand) {
-        samples_free(s);
-        return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory for %zu samples", n);
-    }
-    s->n = n;
-    s->jc = jc;
-    size_t i = 0;
-    for (size_t f = 0; f < take->count; f++) {
-        const rf_body *b = frame_body(&take->frames[f], id);
-        if (!b)
-            continue;
-        /* Frames are time-ordered; a clock that steps back is clamped. */
-        s->t[i] = take->frames[f].t_us;
-        if (i > 0 && s->t[i] < s->t[i - 1])
-            s->t[i] = s->t[i - 1];
-        rf_joint *dst = s->j + i * jc;
-        for (size_t k = 0; k < jc; k++) {
-            size_t to = kinect && mirror ? (size_t)rf_kinect_joint_mirror((int)k) : k;
-            rf_joint jt = b->joints[k];
-            if (kinect) {
-                jt.pos = rf_solve_map_position(jt.pos, mirror);
-                if (jt.flags & RF_JOINT_HAS_ROT)
-                    jt.rot = rf_solve_map_rotation(jt.rot, mirror);
-            }
-            if (jt.flags & RF_JOINT_HAS_ROT)
-                s->any_rot = 1;
-            dst[to] = jt;
-        }
-        int sl = kinect && mirror ? RF_RIGHT : RF_LEFT;
-        s->hand[i][0] = b->hand_state[sl];
-        s->hand[i][1] = b->hand_conf[sl];
-        s->hand[i][2] = b->hand_state[1 - sl];
-        s->hand[i][3] = b->hand_conf[1 - sl];
-        i++;
-    }
-    return 0;
-}
-
-/* Tracked (level 0), or at least inferred (level 1). */
-static int joint_ok(const rf_joint *j, int level)
-{
-    return level ? j->state >= RF_TRACK_INFERRED : j->state == RF_TRACK_TRACKED;
-}
-
-/* ================================================================== */
-/* Rest pose                                                           */
-/* ================================================================== */
-
-#define SB RF_KJ_SPINE_BASE
-#define SM RF_KJ_SPINE_MID
-#define SS RF_KJ_SPINE_SHOULDER
-
-/* A joint with several children: its children's shape is kept in a frame
- * from the primary child's direction and a lateral line. */
-typedef struct {
-    int origin, primary, lat_from, lat_to;
-    rf_vec3 primary_axis, lateral_axis; /* where they point in the rest pose */
-    int child[3];
-    int nchild;
-} branch_def;
-
-#define HL  RF_KJ_HAND_LEFT
-#define HR  RF_KJ_HAND_RIGHT
-#define HPL RF_KJ_HIP_LEFT
-#define HPR RF_KJ_HIP_RIGHT
-#define NK  RF_KJ_NECK
-#define SHL RF_KJ_SHOULDER_LEFT
-#define SHR RF_KJ_SHOULDER_RIGHT
-#define TPL RF_KJ_HAND_TIP_LEFT
-#define TPR RF_KJ_HAND_TIP_RIGHT
-#define THL RF_KJ_THUMB_LEFT
-#define THR RF_KJ_THUMB_RIGHT
-
-/* The pelvis (the spine up, the hip line to the left, +X), the shoulder
- * girdle (the neck up, the shoulder line to the left) and the hands (the
- * tip outwards, the thumb forward, +Z: palms down). */
-static const branch_def branches[] = {
-    {SB, SM, HPR, HPL, {0, 1, 0}, {1, 0, 0}, {SM, HPL, HPR}, 3},
-    {SS, NK, SHR, SHL, {0, 1, 0}, {1, 0, 0}, {NK, SHL, SHR}, 3},
-    {HL, TPL, HL, THL, {1, 0, 0}, {0, 0, 1}, {TPL, THL, -1}, 2},
-    {HR, TPR, HR, THR, {-1, 0, 0}, {0, 0, 1}, {TPR, THR, -1}, 2},
-};
-
-/* Robust centre of the distance between joints a and b over the samples
- * where both are tracked (else inferred); fallback when there are none. */
-static float rest_length(const body_samples *s, int a, int b, float fallback, float *buf)
-{
-    for (int level = 0; level < 2; level++) {
-        size_t m = 0;
-        for (size_t i = 0; i < s->n; i++) {
-            const rf_joint *ja = &s->j[i * s->jc + (size_t)a], *jb = &s->j[i * s->jc + (size_t)b];
-            float d = rf_vec3_distance(ja->pos, jb->pos);
-            if (joint_ok(ja, level) && joint_ok(jb, level) && d > 1e-4f && d < 2.0f)
-                buf[m++] = d;
-        }
-        if (m)
-            return robust_centre(buf, m);
-    }
-    return fallback;
-}
-
-/* Robust centre of a branch's children (rest frame vectors from the origin);
- * returns 0 when no sample shows all its joints. */
-static int rest_branch(const body_samples *s, const branch_def *br, rf_vec3 *out, float *buf)
-{
-    rf_vec3 ap = br->primary_axis, al = br->lateral_axis, an = rf_vec3_cross(ap, al);
-    for (int level = 0; level < 2; level++) {
-        size_t m = 0;
-        for (size_t i = 0; i < s->n; i++) {
-            const rf_joint *j = &s->j[i * s->jc];
-            int ok = joint_ok(&j[br->origin], level) && joint_ok(&j[br->primary], level) &&
-                     joint_ok(&j[br->lat_from], level) && joint_ok(&j[br->lat_to], level);
-            for (int c = 0; c < br->nchild; c++)
-                ok = ok && joint_ok(&j[br->child[c]], level);
-            rf_vec3 p = rf_vec3_sub(j[br->primary].pos, j[br->origin].pos);
-            rf_vec3 l = rf_vec3_sub(j[br->lat_to].pos, j[br->lat_from].pos);
-            if (!ok || rf_vec3_length(p) < 1e-3f)
-                continue;
-            p = rf_vec3_normalize(p);
-            l = perp_part(l, p);
-            if (rf_vec3_length(l) < 1e-3f)
-                continue;
-            l = rf_vec3_normalize(l);
-            rf_vec3 nn = rf_vec3_cross(p, l);
-            for (int c = 0; c < br->nchild; c++) {
-                rf_vec3 v = rf_vec3_sub(j[br->child[c]].pos, j[br->origin].pos);
-                buf[(size_t)(c * 3 + 0) * s->n + m] = rf_vec3_dot(v, p);
-                buf[(size_t)(c * 3 + 1) * s->n + m] = rf_vec3_dot(v, l);
-                buf[(size_t)(c * 3 + 2) * s->n + m] = rf_vec3_dot(v, nn);
-            }
-            m++;
-        }
-        if (m == 0)
-            continue;
-        for (int c = 0; c < br->nchild; c++) {
-            float u = robust_centre(buf + (size_t)(c * 3 + 0) * s->n, m);
-            float w = robust_centre(buf + (size_t)(c * 3 + 1) * s->n, m);
-            float z = robust_centre(buf + (size_t)(c * 3 + 2) * s->n, m);
-            out[c] = rf_vec3_add(rf_vec3_add(rf_vec3_scale(ap, u), rf_vec3_scale(al, w)),
-                                 rf_vec3_scale(an, z));
-        }
-        return 1;
-    }
-    return 0;
-}
-
-static int rest_from_samples(rf_vec3 rest[RF_KJ_COUNT], float *scale, const body_samples *s)
-{
-    rf_vec3 tpl[RF_KJ_COUNT];
-    float *buf = malloc(9 * s->n * sizeof *buf);
-    if (!buf)
-        return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory for the rest pose");
-    rf_rig_template_joints(tpl);
-    /* Branches first (their children's positions relative to the origin). */
-    rf_vec3 shape[4][3];
-    for (size_t b = 0; b < 4; b++) {
-        const branch_def *br = &branches[b];
-        if (!rest_branch(s, br, shape[b], buf)) {
-            for (int c = 0; c < br->nchild; c++) {
-                rf_vec3 v = rf_vec3_sub(tpl[br->child[c]], tpl[br->origin]);
-                float len = rest_length(s, br->origin, br->child[c], rf_vec3_length(v), buf);
-                shape[b][c] = rf_vec3_scale(rf_vec3_normalize(v), len);
-            }
-        }
-    }
-    /* Then the chains, each bone along its template direction. */
-    rest[SB] = rf_vec3_make(0, 0, 0);
-    for (int c = 0; c < 3; c++)
-        rest[branches[0].child[c]] = shape[0][c];
-    static const int chain[][2] = {
-        {SM, SS},
-        {RF_KJ_NECK, RF_KJ_HEAD},
-        {RF_KJ_SHOULDER_LEFT, RF_KJ_ELBOW_LEFT},
-        {RF_KJ_ELBOW_LEFT, RF_KJ_WRIST_LEFT},
-        {RF_KJ_WRIST_LEFT, RF_KJ_HAND_LEFT},
-        {RF_KJ_SHOULDER_RIGHT, RF_KJ_ELBOW_RIGHT},
-        {RF_KJ_ELBOW_RIGHT, RF_KJ_WRIST_RIGHT},
-        {RF_KJ_WRIST_RIGHT, RF_KJ_HAND_RIGHT},
-        {RF_KJ_HIP_LEFT, RF_KJ_KNEE_LEFT},
-        {RF_KJ_KNEE_LEFT, RF_KJ_ANKLE_LEFT},
-        {RF_KJ_ANKLE_LEFT, RF_KJ_FOOT_LEFT},
-        {RF_KJ_HIP_RIGHT, RF_KJ_KNEE_RIGHT},
-        {RF_KJ_KNEE_RIGHT, RF_KJ_ANKLE_RIGHT},
-        {RF_KJ_ANKLE_RIGHT, RF_KJ_FOOT_RIGHT},
-    };
-    for (size_t c = 0; c < sizeof chain / sizeof chain[0]; c++) {
-        int a = chain[c][0], b = chain[c][1];
-        rf_vec3 v = rf_vec3_sub(tpl[b], tpl[a]);
-        float len = rest_length(s, a, b, rf_vec3_length(v), buf);
-        rest[b] = rf_vec3_add(rest[a], rf_vec3_scale(rf_vec3_normalize(v), len));
-        if (b == SS)
-            for (int k = 0; k < 3; k++)
-                rest[branches[1].child[k]] = rf_vec3_add(rest[SS], shape[1][k]);
-        if (b == RF_KJ_HAND_LEFT || b == RF_KJ_HAND_RIGHT) {
-            int br = b == RF_KJ_HAND_LEFT ? 2 : 3;
-            for (int k = 0; k < 2; k++)
-                rest[branches[br].child[k]] = rf_vec3_add(rest[b], shape[br][k]);
-        }
-    }
-    free(buf);
-    float low = fminf(rest[RF_KJ_ANKLE_LEFT].y, rest[RF_KJ_ANKLE_RIGHT].y);
-    float tlow = fminf(tpl[RF_KJ_ANKLE_LEFT].y, tpl[RF_KJ_ANKLE_RIGHT].y);
-    float sc = (rest[RF_KJ_HEAD].y - low) / (tpl[RF_KJ_HEAD].y - tlow);
-    *scale = sc > 0.4f && sc < 2.5f ? sc : 1.0f;
-    return 0;
-}
-
-int rf_solve_rest(rf_vec3 rest[RF_KJ_COUNT], float *scale, const rf_take *take, uint64_t body_id,
-                  int mirror)
-{
-    body_samples s;
-    int err;
-    if (take->meta.joint_set != RF_JOINTS_KINECT2)
-        return rf_error_set(RF_EINVAL, NULL, 0, 0, "rest pose estimate needs a Kinect take");
-    if ((err = samples_collect(&s, take, body_id, mirror)) < 0)
-        return err;
-    err = rest_from_samples(rest, scale, &s);
-    samples_free(&s);
-    return err;
-}
-
-/* ================================================================== */
 /* Finger curls                                                        */
 /* ================================================================== */
 
@@ -500,7 +175,7 @@ static const float curl_closed[5][3] = {
     {25, 35, 40}, {85, 100, 60}, {85, 100, 60}, {85, 100, 60}, {85, 100, 60}};
 
 /* curl[i*10 + side*5 + finger] in 0 (open) .. 1 (closed), per sample. */
-static void hand_curls(const body_samples *s, float *curl)
+static void hand_curls(const rf__body_samples *s, float *curl)
 {
     float c[2][5];
     for (int h = 0; h < 2; h++)
@@ -535,7 +210,7 @@ static void hand_curls(const body_samples *s, float *curl)
 
 typedef struct {
     const rf_rig *rig;
-    const body_samples *s;
+    const rf__body_samples *s;
     const rf_solve_options *opt;
     size_t n, bc;
     rf_vec3 restj[RF_MAX_JOINTS];   /* rest position of each input joint */
@@ -592,12 +267,12 @@ static size_t fill_rotations(solver *sv, int b)
 /* Root joint positions, interpolated in time over untracked samples. */
 static void fill_root(solver *sv, int joint)
 {
-    const body_samples *s = sv->s;
+    const rf__body_samples *s = sv->s;
     for (int level = 0; level < 3; level++) {
         size_t good = 0;
         for (size_t f = 0; f < sv->n; f++) {
             const rf_joint *j = &s->j[f * s->jc + (size_t)joint];
-            sv->valid[f] = level == 2 || joint_ok(j, level);
+            sv->valid[f] = level == 2 || rf__joint_ok(j, level);
             sv->root[f] = j->pos;
             good += sv->valid[f];
         }
@@ -633,7 +308,7 @@ static void fill_root(solver *sv, int joint)
 static int target_ok(const solver *sv, size_t f, int k, int level, int *inferred)
 {
     const rf_joint *j = &sv->s->j[f * sv->s->jc + (size_t)k];
-    if (joint_ok(j, level))
+    if (rf__joint_ok(j, level))
         return 1;
     if (level == 0 && sv->rig->kinect && k < RF_KJ_COUNT && j->state == RF_TRACK_INFERRED &&
         (sv->tracked[f] & sv->below[k])) {
@@ -773,7 +448,7 @@ static size_t solve_fit(solver *sv, int b, const int *tgt, const rf_vec3 *rest, 
     size_t good = 0;
     for (size_t f = 0; f < sv->n; f++) {
         int root = bone->parent < 0, inferred = 0;
-        int origin_ok = !root || joint_ok(sample_joint(sv, f, bone->joint), level);
+        int origin_ok = !root || rf__joint_ok(sample_joint(sv, f, bone->joint), level);
         rf_vec3 o = sv->org[AT(sv, f, b)];
         int m = 0;
         for (int i = 0; i < nt; i++) {
@@ -823,7 +498,7 @@ static size_t solve_swing(solver *sv, int b, int tail, rf_vec3 rest, int level)
         /* Zero twist is where the reference lies in the rest pose; a hinge,
          * straight at rest, names the direction it bends to instead. */
         rf_vec3 r0 = rf_vec3_sub(sv->restj[bone->twist_b], sv->restj[bone->twist_a]);
-        rf_vec3 rp = perp_part(r0, d), tw = perp_part(bone->twist_dir, d);
+        rf_vec3 rp = rf__perp_part(r0, d), tw = rf__perp_part(bone->twist_dir, d);
         if (rf_vec3_length(rp) > 0.2f * rf_vec3_length(r0)) {
             ref = rf_vec3_normalize(rp);
             has_nb = 1;
@@ -840,7 +515,7 @@ static size_t solve_swing(solver *sv, int b, int tail, rf_vec3 rest, int level)
         int inferred = 0;
         int ok = target_ok(sv, f, tail, level, &inferred) && rf_vec3_length(v) > 1e-4f;
         if (bone->parent < 0)
-            ok = ok && joint_ok(sample_joint(sv, f, bone->joint), level);
+            ok = ok && rf__joint_ok(sample_joint(sv, f, bone->joint), level);
         sv->valid[f] = (uint8_t)(ok ? (inferred ? 2 : 1) : 0);
         sv->has_phi[f] = 0;
         sv->conf[f] = 0.0f;
@@ -852,7 +527,7 @@ static size_t solve_swing(solver *sv, int b, int tail, rf_vec3 rest, int level)
         sv->local[AT(sv, f, b)] = sw;
         good++;
         if (use_sensor && (jt->flags & RF_JOINT_HAS_ROT)) {
-            rf_vec3 u = perp_part(rf_quat_rotate(rf_quat_mul(wbi, jt->rot), ez), d);
+            rf_vec3 u = rf__perp_part(rf_quat_rotate(rf_quat_mul(wbi, jt->rot), ez), d);
             if (rf_vec3_length(u) > SENSOR_MIN_PERP) {
                 sv->phi[f] = angle_about(ref, u, d);
                 sv->has_phi[f] = 1;
@@ -862,9 +537,9 @@ static size_t solve_swing(solver *sv, int b, int tail, rf_vec3 rest, int level)
             const rf_joint *ja = sample_joint(sv, f, bone->twist_a);
             const rf_joint *jb = sample_joint(sv, f, bone->twist_b);
             rf_vec3 r = rf_quat_rotate(wbi, rf_vec3_sub(jb->pos, ja->pos));
-            rf_vec3 rp = perp_part(r, d);
+            rf_vec3 rp = rf__perp_part(r, d);
             float len = rf_vec3_length(r);
-            if (joint_ok(ja, 0) && joint_ok(jb, 0) && len > 1e-4f) {
+            if (rf__joint_ok(ja, 0) && rf__joint_ok(jb, 0) && len > 1e-4f) {
                 sv->conf[f] = smoothstep(TWIST_SIN_LO, TWIST_SIN_HI, rf_vec3_length(rp) / len);
                 sv->tnb[f] = bone->twist_share * angle_about(ref, rp, d);
             }
@@ -1000,13 +675,13 @@ static void root_place(solver *sv)
     rf_vec3 rest[8];
     int nt = bone_targets(sv, 0, tgt, rest);
     for (size_t f = 0; f < sv->n && nt > 0; f++) {
-        if (joint_ok(sample_joint(sv, f, bone->joint), 0))
+        if (rf__joint_ok(sample_joint(sv, f, bone->joint), 0))
             continue;
         rf_vec3 sp = rf_vec3_make(0, 0, 0), sr = sp;
         int m = 0;
         for (int i = 0; i < nt; i++) {
             const rf_joint *j = sample_joint(sv, f, tgt[i]);
-            if (!joint_ok(j, 0))
+            if (!rf__joint_ok(j, 0))
                 continue;
             sp = rf_vec3_add(sp, j->pos);
             sr = rf_vec3_add(sr, rest[i]);
@@ -1077,7 +752,7 @@ int rf_solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const c
                   const rf_solve_options *opt)
 {
     rf_solve_options defaults;
-    body_samples s;
+    rf__body_samples s;
     solver sv;
     rf_motion m;
     int err;
@@ -1097,7 +772,7 @@ int rf_solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const c
         return rf_error_set(RF_EINVAL, NULL, 0, 0, "mirroring needs a Kinect take");
     if (!kinect && opt->calibration)
         return rf_error_set(RF_EINVAL, NULL, 0, 0, "a calibration needs a Kinect take");
-    if ((err = samples_collect(&s, take, body_id, opt->mirror)) < 0)
+    if ((err = rf__samples_collect(&s, take, body_id, opt->mirror)) < 0)
         return err;
     if (opt->calibration && !s.any_rot) {
         err = rf_error_set(RF_EINVAL, NULL, 0, 0,
@@ -1111,7 +786,7 @@ int rf_solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const c
         if (opt->rest) {
             memcpy(m.rest, opt->rest, sizeof m.rest);
             m.scale = opt->rest_scale > 0.0f ? opt->rest_scale : 1.0f;
-        } else if ((err = rest_from_samples(m.rest, &m.scale, &s)) < 0) {
+        } else if ((err = rf__rest_from_samples(m.rest, &m.scale, &s)) < 0) {
             goto done;
         }
         rf_rig_fit(&m.rig, m.rest, m.scale);
@@ -1199,7 +874,7 @@ int rf_solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const c
     memset(&m, 0, sizeof m);
 done:
     solver_free(&sv);
-    samples_free(&s);
+    rf__samples_free(&s);
     rf_motion_dispose(&m);
     return err;
 }
