@@ -3,6 +3,11 @@
 #   scripts/deps.sh          build dependencies
 #   scripts/deps.sh --test   build + test peers (protoc, assimp, Xvfb, ...)
 #   scripts/deps.sh --heavy  the test peers and Blender
+#   scripts/deps.sh --node   only the tests' npm packages (what tests call)
+# With --test or --heavy, and node and npm present, also the npm packages
+# the tests use (tests/node: `npm ci` from the committed package-lock.json,
+# into tests/node/node_modules; skipped when the installed copy was made
+# from the same lock file).
 # Idempotent: installs nothing when everything is present. Uses sudo when
 # not root. Exits non-zero with a message when packages are missing and
 # cannot be installed.
@@ -18,12 +23,20 @@ test_pkgs=(protobuf-compiler python3 python3-yaml clang-format
     assimp-utils liblo-tools espeak-ng sox nodejs npm python3-numpy
     xvfb x11-apps xdotool)
 want=("${build_pkgs[@]}")
+want_node=0
 case "${1:-}" in
---test) want+=("${test_pkgs[@]}") ;;
---heavy) want+=("${test_pkgs[@]}" blender) ;;
+--test)
+    want+=("${test_pkgs[@]}")
+    want_node=1
+    ;;
+--heavy)
+    want+=("${test_pkgs[@]}" blender)
+    want_node=1
+    ;;
+--node) want_node=1 ;;
 "") ;;
 -h | --help)
-    sed -n '2,8p' "$0"
+    sed -n '2,13p' "$0"
     exit 0
     ;;
 *)
@@ -38,7 +51,8 @@ fi
 
 if ! command -v dpkg-query >/dev/null 2>&1; then
     echo "deps.sh: not a Debian/Ubuntu system; install by hand: ${want[*]}" >&2
-    exit 0
+    node_peers
+    exit
 fi
 
 # Tools that may come from elsewhere (NodeSource ships node with npm): a
@@ -51,6 +65,34 @@ provided_by_command() {
     esac
 }
 
+# The tests' npm packages, pinned by tests/node/package-lock.json.
+node_peers() {
+    [ "$want_node" = 1 ] || return 0
+    if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+        echo "deps.sh: node/npm not found; the tests' npm packages are not installed" >&2
+        return 0
+    fi
+    local dir
+    dir="$(cd "$(dirname "$0")/.." && pwd)/tests/node"
+    local sum stamp="$dir/node_modules/.reflecta-lock.sha256"
+    sum=$(sha256sum "$dir/package-lock.json" | cut -d' ' -f1)
+    if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$sum" ]; then
+        return 0
+    fi
+    echo "deps.sh: npm ci in tests/node"
+    # serialport (osc's optional dependency) is not needed: UDP only.
+    if ! (cd "$dir" && npm ci --omit=optional --no-audit --no-fund --loglevel=error); then
+        echo "deps.sh: npm ci failed in $dir" >&2
+        return 1
+    fi
+    echo "$sum" >"$stamp"
+}
+
+if [ "${1:-}" = --node ]; then
+    node_peers
+    exit
+fi
+
 missing=()
 for p in "${want[@]}"; do
     provided_by_command "$p" && continue
@@ -58,7 +100,10 @@ for p in "${want[@]}"; do
         missing+=("$p")
     fi
 done
-[ ${#missing[@]} -eq 0 ] && exit 0
+if [ ${#missing[@]} -eq 0 ]; then
+    node_peers
+    exit
+fi
 
 echo "deps.sh: installing ${missing[*]}"
 if [ "$(id -u)" -eq 0 ]; then
@@ -72,3 +117,4 @@ fi
 export DEBIAN_FRONTEND=noninteractive
 "${sudo[@]}" apt-get update -qq
 "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+node_peers

@@ -6,8 +6,8 @@
 # with a synthetic Kinect face (ARKit names by default, Mixamo names with
 # --face mixamo), a face-only take, a resampled take (--fps 24), and one
 # .gltf with the buffer embedded. Checks, on every file written:
-#   - the Khronos glTF validator (npm gltf-validator, installed once under
-#     $RF_TMP/npm) reports 0 errors and 0 warnings;
+#   - the Khronos glTF validator (npm gltf-validator, pinned in tests/node)
+#     reports 0 errors and 0 warnings;
 #   - Blender imports it (bpy.ops.import_scene.gltf, one Blender run for all
 #     files; tests/blender_gltf_fk.py), and the world heads of the imported
 #     armature's bones match, per body, the input's tracked joints after
@@ -23,7 +23,6 @@ BIN=${RF_BIN:?RF_BIN not set}
 SRC=${RF_SRC:?RF_SRC not set}
 DATA=${RF_TEST_DATA:-$SRC/tests/data}
 TMP=${RF_TMP:-/tmp}/it_export_gltf
-NPM_DIR=${RF_TMP:-/tmp}/npm
 HELPER=$(dirname "$BIN")/tests/test_gltf
 PY="$SRC/tests/blender_gltf_fk.py"
 FKPY="$SRC/tests/blender_fk.py"
@@ -74,18 +73,12 @@ export_one face.mixamo "$TMP/face.mocap" "$GES" csv 1 mecanim 30 --face mixamo
 export_one face_only "$TMP/face_only.mocap" - none 0 - 30
 
 # ---- the Khronos validator ----
-if ! command -v npm >/dev/null 2>&1 || ! command -v node >/dev/null 2>&1; then
-    echo "note: npm/node not installed; the glTF validator not run"
+# shellcheck source=node_lib.sh
+. "$SRC/tests/node_lib.sh"
+if ! node_peers_ready; then
+    echo "note: node or the npm packages of tests/node are missing; the glTF validator not run"
     skipped=1
 else
-    if [ ! -f "$NPM_DIR/node_modules/gltf-validator/package.json" ]; then
-        mkdir -p "$NPM_DIR"
-        if ! npm install --prefix "$NPM_DIR" --no-audit --no-fund gltf-validator \
-            >"$TMP/npm.log" 2>&1; then
-            echo "FAIL: npm install gltf-validator (see $TMP/npm.log)"
-            fail=1
-        fi
-    fi
     cat >"$TMP/validate.js" <<'EOF'
 // Validates each file; prints every issue; exit 1 on any error or warning.
 const fs = require("fs");
@@ -120,11 +113,9 @@ const validator = require(process.argv[2]);
     process.exit(bad);
 })();
 EOF
-    if [ -f "$NPM_DIR/node_modules/gltf-validator/package.json" ]; then
-        # shellcheck disable=SC2046
-        node "$TMP/validate.js" "$NPM_DIR/node_modules/gltf-validator" \
-            $(awk '{print $1}' "$TMP/checks.txt") || fail=1
-    fi
+    # shellcheck disable=SC2046
+    node "$TMP/validate.js" "$NODE_MODULES/gltf-validator" \
+        $(awk '{print $1}' "$TMP/checks.txt") || fail=1
 fi
 
 # ---- Blender ----
