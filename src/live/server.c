@@ -3,18 +3,15 @@
  * VMC output, rendered images back from clients.
  *
  * Everything but the .y4m writer and the window runs on the caller's
- * thread around one poll(2). A frame is encoded once into a
- * reference-counted message and pushed onto each client's ring; the ring
- * is written with writev as far as the socket takes it, and when it is
- * full the oldest message that has not started going out is dropped and
- * counted. The window (frames_window.c) gets the latest image through a
- * mailbox and asks the loop to stop through the wake pipe and a flag.
+ * thread around one poll(2), in named phases (rf_server_run). The window (frames_window.c) gets the
+ * latest image through a mailbox and asks the loop to stop through the wake pipe and a flag.
  *
  * Voice (server_voice.c) adds one descriptor to the poll set: what its
  * threads heard or will say arrives there, and visemes wait in its queue
- * until their time, which bounds the poll timeout. Recording control and
- * the recording's writes are server_record.c's; the state they share is
- * in server_impl.h.
+ * until their time, which bounds the poll timeout. The clients (their
+ * rings, reads, authentication and what they send) are server_client.c's;
+ * recording control and the recording's writes are server_record.c's; the
+ * state they share is in server_impl.h.
  */
 #include <errno.h>
 #include <fcntl.h>
@@ -37,59 +34,6 @@
 #include "reflecta/vmc_out.h"
 
 #include "server_impl.h"
-
-#define MSG_POOL_MAX 512
-
-static msg_t *msg_get(msg_pool *p, size_t cap)
-{
-    msg_t *m = p->free;
-    if (m) {
-        p->free = m->next;
-        p->count--;
-    } else if ((m = calloc(1, sizeof *m)) == NULL) {
-        return NULL;
-    }
-    m->pool = p;
-    if (m->cap < cap) {
-        uint8_t *nd = realloc(m->data, cap);
-        if (!nd) {
-            free(m->data);
-            free(m);
-            return NULL;
-        }
-        m->data = nd;
-        m->cap = cap;
-    }
-    m->refs = 1;
-    m->len = 0;
-    return m;
-}
-
-void server_msg_release(msg_t *m)
-{
-    if (!m || --m->refs > 0)
-        return;
-    msg_pool *p = m->pool;
-    if (p && p->count < MSG_POOL_MAX) {
-        m->next = p->free;
-        p->free = m;
-        p->count++;
-    } else {
-        free(m->data);
-        free(m);
-    }
-}
-
-static void msg_pool_drain(msg_pool *p)
-{
-    while (p->free) {
-        msg_t *m = p->free;
-        p->free = m->next;
-        free(m->data);
-        free(m);
-    }
-    p->count = 0;
-}
 
 /* ---- logging ---- */
 
@@ -123,373 +67,6 @@ void rf_server_options_init(rf_server_options *opt)
 }
 
 /* ================================================================
- * clients
- * ================================================================ */
-
-static void client_free(client *c)
-{
-    for (size_t i = 0; i < c->count; i++)
-        server_msg_release(c->ring[(c->head + i) % c->cap]);
-    free(c->ring);
-    free(c->in);
-    rf_conn_close(&c->conn);
-    free(c);
-}
-
-static void client_push(rf_server *s, client *c, msg_t *m)
-{
-    if (c->count == c->cap) {
-        /* Drop the oldest message that has not started going out. */
-        if (c->head_off == 0) {
-            server_msg_release(c->ring[c->head]);
-            c->head = (c->head + 1) % c->cap;
-        } else {
-            size_t second = (c->head + 1) % c->cap;
-            server_msg_release(c->ring[second]);
-            c->ring[second] = c->ring[c->head];
-            c->head = second;
-        }
-        c->count--;
-        c->dropped++;
-        s->st.dropped++;
-    }
-    m->refs++;
-    c->ring[(c->head + c->count) % c->cap] = m;
-    c->count++;
-}
-
-/* Writes what the client takes now. 0, or RF_ECLOSED when it is gone. */
-static int client_flush(client *c)
-{
-    while (c->count > 0) {
-        struct iovec iov[32];
-        int n = 0;
-        for (size_t i = 0; i < c->count && n < 32; i++) {
-            msg_t *m = c->ring[(c->head + i) % c->cap];
-            size_t off = i == 0 ? c->head_off : 0;
-            iov[n].iov_base = m->data + off;
-            iov[n].iov_len = m->len - off;
-            n++;
-        }
-        long w = rf_conn_writev(&c->conn, iov, n);
-        if (w < 0)
-            return RF_ECLOSED;
-        if (w == 0)
-            return 0;
-        size_t left = (size_t)w;
-        while (left > 0 && c->count > 0) {
-            msg_t *m = c->ring[c->head];
-            size_t rest = m->len - c->head_off;
-            if (left < rest) {
-                c->head_off += left;
-                break;
-            }
-            left -= rest;
-            server_msg_release(m);
-            c->head = (c->head + 1) % c->cap;
-            c->count--;
-            c->head_off = 0;
-            c->sent++;
-        }
-    }
-    return 0;
-}
-
-static void client_drop(rf_server *s, size_t index, const char *why)
-{
-    client *c = s->clients[index];
-    server_log(s, "client %u (%s%s%s) left: %s; sent %llu, dropped %llu", c->id, c->conn.peer,
-               c->role[0] ? " " : "", c->role, why, (unsigned long long)c->sent,
-               (unsigned long long)c->dropped);
-    if (c->conn.shared_in && s->listener)
-        rf_listener_release(s->listener);
-    client_free(c);
-    s->clients[index] = s->clients[--s->nclients];
-    s->st.clients_now = s->nclients;
-}
-
-/* Marks a client to be dropped. Clients are only freed by reap_clients,
- * at the top of the loop, so no handler ever sees one vanish under it. */
-static void client_kill(client *c, const char *why)
-{
-    if (!c->dead)
-        c->dead = why;
-}
-
-static void reap_clients(rf_server *s)
-{
-    for (size_t i = s->nclients; i-- > 0;)
-        if (s->clients[i]->dead)
-            client_drop(s, i, s->clients[i]->dead);
-}
-
-void server_broadcast(rf_server *s, msg_t *m)
-{
-    for (size_t i = 0; i < s->nclients; i++) {
-        client *c = s->clients[i];
-        if (c->authed && !c->dead)
-            client_push(s, c, m);
-    }
-    for (size_t i = 0; i < s->nclients; i++) {
-        client *c = s->clients[i];
-        if (c->authed && !c->dead && client_flush(c) < 0)
-            client_kill(c, "connection closed");
-    }
-}
-
-msg_t *server_encode(rf_server *s, const rf_message *msg, const rf_frame *frame,
-                     const rf_take_meta *meta)
-{
-    size_t len = 0;
-    msg_t *m = msg_get(&s->pool, 4096);
-    if (!m)
-        return NULL;
-    int err = rf_protocol_encode_into(m->data, m->cap, &len, msg, frame, meta);
-    if (err == RF_ERANGE && len > m->cap) {
-        uint8_t *nd = realloc(m->data, len);
-        if (!nd) {
-            server_msg_release(m);
-            return NULL;
-        }
-        m->data = nd;
-        m->cap = len;
-        err = rf_protocol_encode_into(m->data, m->cap, &len, msg, frame, meta);
-    }
-    if (err < 0) {
-        server_msg_release(m);
-        return NULL;
-    }
-    m->len = len;
-    return m;
-}
-
-static void make_hello(rf_server *s)
-{
-    rf_message m;
-    rf_message_init(&m, RF_MSG_HELLO);
-    snprintf(m.hello.software, sizeof m.hello.software, "reflecta 0.1.0");
-    snprintf(m.hello.source, sizeof m.hello.source, "%s", s->meta.source);
-    m.hello.has_meta = 1;
-    m.hello.meta = s->meta;
-    server_msg_release(s->hello);
-    s->hello = server_encode(s, &m, NULL, NULL);
-}
-
-/* ================================================================
- * input from clients
- * ================================================================ */
-
-/* A client-chosen recording name: a plain file name, no directories. */
-static int plain_name(const char *p)
-{
-    return p[0] && p[0] != '.' && !strchr(p, '/') && strlen(p) < 200;
-}
-
-static void handle_control(rf_server *s, client *c, const rf_control *ctl)
-{
-    char path[4096];
-    const char *want = NULL;
-    if ((ctl->type == RF_CONTROL_START || ctl->type == RF_CONTROL_TOGGLE) && ctl->path[0]) {
-        if (!plain_name(ctl->path)) {
-            server_log(s, "client %u: refused recording path '%s' (a plain file name only)", c->id,
-                       ctl->path);
-            return;
-        }
-        snprintf(path, sizeof path, "%s/%s", s->opt.record_dir ? s->opt.record_dir : ".",
-                 ctl->path);
-        if (access(path, F_OK) == 0 && !s->writer) {
-            server_log(s, "client %u: refused recording to '%s': the file exists", c->id, path);
-            return;
-        }
-        want = path;
-    }
-    switch (ctl->type) {
-    case RF_CONTROL_START:
-        rf_server_record_start(s, want);
-        break;
-    case RF_CONTROL_STOP:
-        rf_server_record_stop(s);
-        break;
-    case RF_CONTROL_TOGGLE:
-        if (s->writer)
-            rf_server_record_stop(s);
-        else
-            rf_server_record_start(s, want);
-        break;
-    case RF_CONTROL_MARK:
-        rf_server_mark(s, ctl->label);
-        break;
-    default:
-        s->st.bad_input++;
-    }
-}
-
-static int token_equal(const char *a, const char *b)
-{
-    size_t la = strlen(a), lb = strlen(b);
-    unsigned diff = la != lb;
-    for (size_t i = 0; i < la && i < lb; i++)
-        diff |= (unsigned)(a[i] ^ b[i]);
-    return diff == 0;
-}
-
-static void handle_message(rf_server *s, client *c, const uint8_t *data, size_t len)
-{
-    rf_message m;
-    if (rf_protocol_decode(&m, NULL, data, len) < 0) {
-        s->st.bad_input++;
-        return;
-    }
-    if (m.kind == RF_MSG_HELLO) {
-        snprintf(c->role, sizeof c->role, "%s", m.hello.role);
-        if (!c->authed) {
-            if (s->opt.token && token_equal(m.hello.token, s->opt.token)) {
-                c->authed = 1;
-                server_log(s, "client %u (%s) authenticated", c->id, c->conn.peer);
-            } else {
-                s->st.bad_input++;
-            }
-        }
-        return;
-    }
-    if (!c->authed) {
-        s->st.bad_input++;
-        return;
-    }
-    if (m.kind == RF_MSG_CONTROL)
-        handle_control(s, c, &m.control);
-}
-
-static void handle_image(rf_server *s, client *c, const uint8_t *data, size_t len)
-{
-    rf_image_header h;
-    if (!c->authed || rf_image_header_unpack(&h, data, len) < 0) {
-        s->st.bad_input++;
-        return;
-    }
-    int64_t now = rf_mono_ns();
-    c->images++;
-    s->st.images++;
-    s->st.image_bytes += len;
-    /* Rendered fps over the last 2 s window (over everything until then). */
-    if (c->win_start_ns == 0 || now - c->win_start_ns >= 2000000000ll) {
-        c->win_start_ns = now;
-        c->win_images = 0;
-    }
-    if (c->win_images++ > 0 && now > c->win_start_ns) {
-        c->fps = (double)(c->win_images - 1) * 1e9 / (double)(now - c->win_start_ns);
-        s->st.image_fps = c->fps;
-    }
-    if (s->y4m.running)
-        y4m_offer(&s->y4m, &h, data + RF_IMAGE_HEADER_SIZE, len - RF_IMAGE_HEADER_SIZE);
-    if (s->win.running) {
-        char who[96];
-        snprintf(who, sizeof who, "%s", c->role[0] ? c->role : c->conn.peer);
-        frames_window_offer(&s->win, &h, data + RF_IMAGE_HEADER_SIZE, len - RF_IMAGE_HEADER_SIZE,
-                            who, c->fps);
-        if (!s->win_logged)
-            snprintf(s->win_first, sizeof s->win_first, "%ux%u from client %u (%s)", h.width,
-                     h.height, c->id, who);
-    }
-}
-
-/* Reads and handles what the client sent. 0, or <0 to drop the client. */
-static int client_read(rf_server *s, client *c)
-{
-    size_t budget = READ_BUDGET;
-    for (;;) {
-        /* What the next record needs: its length word, then the record. */
-        size_t need = 4;
-        if (c->in_len >= 4) {
-            uint32_t word = rf_le32_get(c->in);
-            uint32_t len = word & ~RF_PROTOCOL_IMAGE_BIT;
-            int image = (word & RF_PROTOCOL_IMAGE_BIT) != 0;
-            if (image ? len > RF_PROTOCOL_MAX_IMAGE : len > RF_PROTOCOL_MAX_MESSAGE) {
-                s->st.bad_input++;
-                return rf_error_set(RF_EPARSE, c->conn.peer, 0, 0, "record of %u bytes", len);
-            }
-            need = 4 + (size_t)len;
-            if (c->in_len >= need) {
-                if (image)
-                    handle_image(s, c, c->in + 4, len);
-                else
-                    handle_message(s, c, c->in + 4, len);
-                memmove(c->in, c->in + need, c->in_len - need);
-                c->in_len -= need;
-                continue;
-            }
-        }
-        if (budget == 0)
-            return 0;
-        size_t want = need - c->in_len;
-        if (want < 65536)
-            want = 65536; /* read ahead: small records come in bunches */
-        if (c->in_cap < c->in_len + want) {
-            size_t cap = c->in_len + want;
-            uint8_t *nb = realloc(c->in, cap);
-            if (!nb)
-                return rf_error_set(RF_ENOMEM, c->conn.peer, 0, 0, "out of memory");
-            c->in = nb;
-            c->in_cap = cap;
-        }
-        long n = rf_conn_read(&c->conn, c->in + c->in_len, c->in_cap - c->in_len);
-        if (n < 0)
-            return (int)n;
-        if (n == 0)
-            return 0;
-        c->in_len += (size_t)n;
-        budget = (size_t)n >= budget ? 0 : budget - (size_t)n;
-    }
-}
-
-static void accept_clients(rf_server *s)
-{
-    for (int k = 0; k < 16; k++) {
-        rf_conn conn;
-        int rc = rf_listener_accept(s->listener, &conn);
-        if (rc < 0) {
-            server_log_error(s, "accept");
-            return;
-        }
-        if (rc == 0)
-            return;
-        if (s->nclients == MAX_CLIENTS) {
-            server_log(s, "refused a client: %d connected already", MAX_CLIENTS);
-            if (conn.shared_in)
-                rf_listener_release(s->listener);
-            rf_conn_close(&conn);
-            continue;
-        }
-        client *c = calloc(1, sizeof *c);
-        if (c)
-            c->ring = calloc(s->opt.queue, sizeof *c->ring);
-        if (!c || !c->ring) {
-            free(c);
-            rf_conn_close(&conn);
-            continue;
-        }
-        c->conn = conn;
-        c->cap = s->opt.queue;
-        c->id = ++s->next_id;
-        c->connected_ns = rf_mono_ns();
-        /* tcp with a token: nothing flows until the client's Hello has it. */
-        c->authed = !(s->addr.kind == RF_ADDR_TCP && s->opt.token);
-        s->clients[s->nclients++] = c;
-        s->st.clients_total++;
-        s->st.clients_now = s->nclients;
-        server_log(s, "client %u connected (%s)%s", c->id, conn.peer,
-                   c->authed ? "" : ", waiting for its token");
-        if (s->hello) {
-            /* The handshake goes first, even before authentication. */
-            s->hello->refs++;
-            c->ring[c->count++] = s->hello;
-            if (client_flush(c) < 0)
-                client_kill(c, "connection closed");
-        }
-    }
-}
-
-/* ================================================================
  * the source
  * ================================================================ */
 
@@ -516,7 +93,7 @@ static int open_source(rf_server *s, int64_t now)
     }
     s->meta = *m;
     s->source = src;
-    make_hello(s);
+    server_make_hello(s);
     if (s->hello && s->nclients)
         server_broadcast(s, s->hello); /* the stream's metadata may have changed */
     server_log(s, "source %s (%s)", rf_source_spec(src), s->meta.source);
@@ -629,7 +206,7 @@ static void voice_broadcast(rf_server *s, const server_voice_event *ev)
 {
     if (!s->nclients)
         return;
-    msg_t *m = msg_get(&s->pool, 4096);
+    msg_t *m = server_msg_get(&s->pool, 4096);
     if (!m)
         return;
     size_t n = server_voice_encode(m->data + 4, m->cap - 4, ev);
@@ -847,7 +424,7 @@ int rf_server_create(rf_server **out, const char *source_spec, const rf_server_o
         if ((err = rf_frame_init(&s->frame, s->meta.joint_count)) < 0)
             goto fail;
         s->frame_ready = 1;
-        make_hello(s);
+        server_make_hello(s);
     }
     if (s->opt.filter && *s->opt.filter &&
         (err = rf_chain_parse(&s->chain, s->opt.filter, &s->meta)) < 0)
@@ -956,130 +533,171 @@ static void summary(rf_server *s)
                    shown);
 }
 
-int rf_server_run(rf_server *s)
+/* ================================================================
+ * the loop, in phases (as libuv's uv_run): prepare, poll, wake,
+ * accept, client I/O (read and dispatch, flush), keys, voice, window,
+ * source tick (record, filter, broadcast), housekeeping
+ * ================================================================ */
+
+/* Fixed poll slots, then each client's read slot, then its write slot
+ * (fifo pairs have two descriptors; sockets share one). */
+enum { SLOT_WAKE, SLOT_LISTEN, SLOT_SOURCE, SLOT_STDIN, SLOT_VOICE, SLOT_FIXED };
+
+typedef struct {
+    struct pollfd pfd[SLOT_FIXED + 2 * MAX_CLIENTS];
+    size_t np, first_client, first_out;
+    int n; /* poll's result */
+} loop_poll;
+
+/* Opens a source due for a retry; starts the voice files once the stream
+ * starts (after --wait-clients). */
+static void phase_prepare(rf_server *s)
 {
-    s->ran = 1;
-    s->start_ns = rf_mono_ns();
-    s->status_ns = s->start_ns + 5000000000ll;
-    s->stdin_open = s->opt.keys;
-    if (s->listener)
-        server_log(s, "listening on %s", s->addr_text);
-    if (s->voice)
-        server_log(s, "voice: %s%s",
-                   s->opt.voice_files ? "playing " : "listening to the microphone",
-                   s->opt.voice_files ? s->opt.voice_files : "");
-    while (!s->stop) {
-        int64_t now = rf_mono_ns();
-        if (!s->source && !s->source_ended && now >= s->source_retry_ns)
-            open_source(s, now);
-        /* The voice files play from the stream's start (after --wait-clients). */
-        if (s->voice && !s->voice_started && !source_held(s)) {
-            s->voice_started = 1;
-            if (server_voice_start(s->voice) < 0)
-                server_log_error(s, "voice");
-        }
-        /* Fixed slots, then each client's read and write slots. */
-        struct pollfd pfd[5 + 2 * MAX_CLIENTS];
-        size_t np = 0, first_client;
-        pfd[np++] = (struct pollfd){s->wake[0], POLLIN, 0};
-        int lfd = s->listener ? rf_listener_fd(s->listener) : -1;
-        pfd[np++] = (struct pollfd){lfd, POLLIN, 0};
-        int sfd = s->source ? rf_source_fd(s->source) : -1;
-        pfd[np++] = (struct pollfd){sfd, POLLIN, 0};
-        pfd[np++] = (struct pollfd){s->stdin_open ? STDIN_FILENO : -1, POLLIN, 0};
-        pfd[np++] = (struct pollfd){s->voice ? server_voice_fd(s->voice) : -1, POLLIN, 0};
-        first_client = np;
-        for (size_t i = 0; i < s->nclients; i++) {
-            client *c = s->clients[i];
-            pfd[np++] = (struct pollfd){c->conn.in_fd, POLLIN, 0};
-        }
-        /* Write readiness is polled on a second slot per client (fifo pairs
-         * have two descriptors; sockets share one). */
-        size_t first_out = np;
-        for (size_t i = 0; i < s->nclients; i++) {
-            client *c = s->clients[i];
-            pfd[np++] = (struct pollfd){c->count ? c->conn.out_fd : -1, POLLOUT, 0};
-        }
-        int timeout = 200;
-        if (!s->source) {
-            if (!s->source_ended)
-                timeout = timeout_ms_until(now, s->source_retry_ns);
-        } else if (!source_held(s)) {
-            int64_t due = rf_source_due_ns(s->source);
-            if (due >= 0)
-                timeout = timeout_ms_until(now, due);
-        }
-        if (s->voice) {
-            int64_t due = server_voice_due_ns(s->voice);
-            int t = due >= 0 ? timeout_ms_until(now, due) : timeout;
-            if (t < timeout)
-                timeout = t;
-        }
-        int n = poll(pfd, (nfds_t)np, timeout);
-        if (n < 0 && errno != EINTR) {
-            server_log(s, "poll: %s", strerror(errno));
-            break;
-        }
-        if (n > 0 && (pfd[0].revents & POLLIN)) {
-            char junk[64];
-            while (read(s->wake[0], junk, sizeof junk) > 0) {
-            }
-        }
-        if (n > 0 && lfd >= 0 && (pfd[1].revents & POLLIN))
-            accept_clients(s);
-        /* Clients polled (the array only changes in reap_clients and
-         * accept_clients, which appends). */
-        size_t polled = (np - first_client) / 2;
-        for (size_t i = 0; n > 0 && i < polled; i++) {
-            client *c = s->clients[i];
-            short in = pfd[first_client + i].revents, outr = pfd[first_out + i].revents;
-            if (c->dead)
-                continue;
-            if (in & (POLLIN | POLLHUP | POLLERR)) {
-                int rc = client_read(s, c);
-                if (rc < 0) {
-                    client_kill(c, rc == RF_ECLOSED ? "disconnected" : "sent a bad record");
-                    continue;
-                }
-            }
-            if (in & POLLNVAL || outr & (POLLERR | POLLNVAL)) {
-                client_kill(c, "connection error");
-                continue;
-            }
-            if ((outr & (POLLOUT | POLLHUP)) && !c->dead && client_flush(c) < 0)
-                client_kill(c, "connection closed");
-        }
-        reap_clients(s);
-        if (n > 0 && s->stdin_open && (pfd[3].revents & (POLLIN | POLLHUP)))
-            handle_keys(s);
-        if (n > 0 && (pfd[3].revents & POLLNVAL))
-            s->stdin_open = 0;
-        if (s->voice)
-            voice_pump(s, n > 0 && (pfd[4].revents & POLLIN));
-        if (s->win.running)
-            window_pump(s);
-        pump_source(s);
-        now = rf_mono_ns();
-        /* Unauthenticated clients get a few seconds. */
-        for (size_t i = 0; i < s->nclients; i++)
-            if (!s->clients[i]->authed && now - s->clients[i]->connected_ns > AUTH_TIMEOUT_NS)
-                client_kill(s->clients[i], "no valid token");
-        reap_clients(s);
-        if (s->opt.timeout_s > 0 && (double)(now - s->start_ns) >= s->opt.timeout_s * 1e9) {
-            server_log(s, "timeout after %.1f s", s->opt.timeout_s);
-            s->stop = 1;
-        }
-        if (s->opt.idle_stop_s > 0 && s->last_frame_ns &&
-            (double)(now - s->last_frame_ns) >= s->opt.idle_stop_s * 1e9)
-            s->stop = 1;
-        if (s->opt.verbose && now >= s->status_ns) {
-            status_line(s);
-            s->status_ns = now + 5000000000ll;
+    int64_t now = rf_mono_ns();
+    if (!s->source && !s->source_ended && now >= s->source_retry_ns)
+        open_source(s, now);
+    if (s->voice && !s->voice_started && !source_held(s)) {
+        s->voice_started = 1;
+        if (server_voice_start(s->voice) < 0)
+            server_log_error(s, "voice");
+    }
+}
+
+/* How long poll may sleep: until the source, a retry or a viseme is due. */
+static int loop_timeout(rf_server *s, int64_t now)
+{
+    int timeout = 200;
+    if (!s->source) {
+        if (!s->source_ended)
+            timeout = timeout_ms_until(now, s->source_retry_ns);
+    } else if (!source_held(s)) {
+        int64_t due = rf_source_due_ns(s->source);
+        if (due >= 0)
+            timeout = timeout_ms_until(now, due);
+    }
+    if (s->voice) {
+        int64_t due = server_voice_due_ns(s->voice);
+        int t = due >= 0 ? timeout_ms_until(now, due) : timeout;
+        if (t < timeout)
+            timeout = t;
+    }
+    return timeout;
+}
+
+/* Builds the poll set and waits. <0 when poll itself failed. */
+static int phase_poll(rf_server *s, loop_poll *lp)
+{
+    size_t np = 0;
+    struct pollfd *pfd = lp->pfd;
+    pfd[np++] = (struct pollfd){s->wake[0], POLLIN, 0};
+    pfd[np++] = (struct pollfd){s->listener ? rf_listener_fd(s->listener) : -1, POLLIN, 0};
+    pfd[np++] = (struct pollfd){s->source ? rf_source_fd(s->source) : -1, POLLIN, 0};
+    pfd[np++] = (struct pollfd){s->stdin_open ? STDIN_FILENO : -1, POLLIN, 0};
+    pfd[np++] = (struct pollfd){s->voice ? server_voice_fd(s->voice) : -1, POLLIN, 0};
+    lp->first_client = np;
+    for (size_t i = 0; i < s->nclients; i++)
+        pfd[np++] = (struct pollfd){s->clients[i]->conn.in_fd, POLLIN, 0};
+    lp->first_out = np;
+    for (size_t i = 0; i < s->nclients; i++) {
+        client *c = s->clients[i];
+        pfd[np++] = (struct pollfd){c->count ? c->conn.out_fd : -1, POLLOUT, 0};
+    }
+    lp->np = np;
+    lp->n = poll(pfd, (nfds_t)np, loop_timeout(s, rf_mono_ns()));
+    if (lp->n < 0 && errno != EINTR) {
+        server_log(s, "poll: %s", strerror(errno));
+        return -1;
+    }
+    return 0;
+}
+
+static short revents(const loop_poll *lp, size_t slot)
+{
+    return lp->n > 0 ? lp->pfd[slot].revents : 0;
+}
+
+/* Empties the wake pipe (rf_server_stop, the window). */
+static void phase_wake(rf_server *s, const loop_poll *lp)
+{
+    if (revents(lp, SLOT_WAKE) & POLLIN) {
+        char junk[64];
+        while (read(s->wake[0], junk, sizeof junk) > 0) {
         }
     }
-    /* Let the healthy clients take what is queued, briefly. */
+}
+
+static void phase_accept(rf_server *s, const loop_poll *lp)
+{
+    if (lp->pfd[SLOT_LISTEN].fd >= 0 && (revents(lp, SLOT_LISTEN) & POLLIN))
+        server_accept_clients(s);
+}
+
+/* Each polled client: read and dispatch what it sent, then write what it
+ * takes. The array only changes in server_reap_clients and in accept,
+ * which appends, so the polled clients are the first ones. */
+static void phase_clients(rf_server *s, const loop_poll *lp)
+{
+    size_t polled = (lp->np - lp->first_client) / 2;
+    for (size_t i = 0; lp->n > 0 && i < polled; i++) {
+        client *c = s->clients[i];
+        short in = lp->pfd[lp->first_client + i].revents, outr = lp->pfd[lp->first_out + i].revents;
+        if (c->dead)
+            continue;
+        if (in & (POLLIN | POLLHUP | POLLERR)) {
+            int rc = server_client_read(s, c);
+            if (rc < 0) {
+                server_client_kill(c, rc == RF_ECLOSED ? "disconnected" : "sent a bad record");
+                continue;
+            }
+        }
+        if (in & POLLNVAL || outr & (POLLERR | POLLNVAL)) {
+            server_client_kill(c, "connection error");
+            continue;
+        }
+        if ((outr & (POLLOUT | POLLHUP)) && !c->dead && server_client_flush(c) < 0)
+            server_client_kill(c, "connection closed");
+    }
+    server_reap_clients(s);
+}
+
+static void phase_keys(rf_server *s, const loop_poll *lp)
+{
+    short ev = revents(lp, SLOT_STDIN);
+    if (s->stdin_open && (ev & (POLLIN | POLLHUP)))
+        handle_keys(s);
+    if (ev & POLLNVAL)
+        s->stdin_open = 0;
+}
+
+/* Stop conditions of the options, unauthenticated clients' time, the
+ * status line. */
+static void phase_housekeeping(rf_server *s)
+{
+    int64_t now = rf_mono_ns();
+    /* Unauthenticated clients get a few seconds. */
+    for (size_t i = 0; i < s->nclients; i++)
+        if (!s->clients[i]->authed && now - s->clients[i]->connected_ns > AUTH_TIMEOUT_NS)
+            server_client_kill(s->clients[i], "no valid token");
+    server_reap_clients(s);
+    if (s->opt.timeout_s > 0 && (double)(now - s->start_ns) >= s->opt.timeout_s * 1e9) {
+        server_log(s, "timeout after %.1f s", s->opt.timeout_s);
+        s->stop = 1;
+    }
+    if (s->opt.idle_stop_s > 0 && s->last_frame_ns &&
+        (double)(now - s->last_frame_ns) >= s->opt.idle_stop_s * 1e9)
+        s->stop = 1;
+    if (s->opt.verbose && now >= s->status_ns) {
+        status_line(s);
+        s->status_ns = now + 5000000000ll;
+    }
+}
+
+/* Stopped: the recording closes, and the healthy clients take what is
+ * queued, for a second at most. */
+static void phase_drain(rf_server *s)
+{
     rf_server_record_stop(s);
-    reap_clients(s);
+    server_reap_clients(s);
     int64_t until = rf_mono_ns() + DRAIN_NS;
     for (;;) {
         struct pollfd pfd[MAX_CLIENTS];
@@ -1092,17 +710,48 @@ int rf_server_run(rf_server *s)
             break;
         poll(pfd, (nfds_t)np, timeout_ms_until(now, until));
         for (size_t i = 0; i < s->nclients; i++)
-            if (s->clients[i]->count && client_flush(s->clients[i]) < 0)
-                client_kill(s->clients[i], "connection closed");
-        reap_clients(s);
+            if (s->clients[i]->count && server_client_flush(s->clients[i]) < 0)
+                server_client_kill(s->clients[i], "connection closed");
+        server_reap_clients(s);
     }
-    /* Stopped: the summary, then every client sees the end of the stream. */
+}
+
+int rf_server_run(rf_server *s)
+{
+    s->ran = 1;
+    s->start_ns = rf_mono_ns();
+    s->status_ns = s->start_ns + 5000000000ll;
+    s->stdin_open = s->opt.keys;
+    if (s->listener)
+        server_log(s, "listening on %s", s->addr_text);
+    if (s->voice)
+        server_log(s, "voice: %s%s",
+                   s->opt.voice_files ? "playing " : "listening to the microphone",
+                   s->opt.voice_files ? s->opt.voice_files : "");
+    loop_poll lp;
+    while (!s->stop) {
+        phase_prepare(s);
+        if (phase_poll(s, &lp) < 0)
+            break;
+        phase_wake(s, &lp);
+        phase_accept(s, &lp);
+        phase_clients(s, &lp);
+        phase_keys(s, &lp);
+        if (s->voice)
+            voice_pump(s, (revents(&lp, SLOT_VOICE) & POLLIN) != 0);
+        if (s->win.running)
+            window_pump(s);
+        pump_source(s); /* source tick: record, filter, broadcast, VMC */
+        phase_housekeeping(s);
+    }
+    phase_drain(s);
+    /* The summary, then every client sees the end of the stream. */
     if (s->opt.log)
         summary(s);
     s->ran = 0;
     for (size_t i = 0; i < s->nclients; i++)
-        client_kill(s->clients[i], "server stopped");
-    reap_clients(s);
+        server_client_kill(s->clients[i], "server stopped");
+    server_reap_clients(s);
     return s->rec_error;
 }
 
@@ -1130,7 +779,7 @@ void rf_server_free(rf_server *s)
     if (s->writer)
         rf_server_record_stop(s);
     for (size_t i = 0; i < s->nclients; i++)
-        client_free(s->clients[i]);
+        server_client_free(s->clients[i]);
     rf_listener_free(s->listener);
     close_source(s);
     rf_chain_free(s->chain);
@@ -1138,7 +787,7 @@ void rf_server_free(rf_server *s)
     y4m_close(&s->y4m);
     frames_window_close(&s->win);
     server_msg_release(s->hello);
-    msg_pool_drain(&s->pool);
+    server_msg_pool_drain(&s->pool);
     if (s->frame_ready)
         rf_frame_dispose(&s->frame);
     if (s->wake[0] >= 0)

@@ -1,7 +1,9 @@
 /*
  * server_impl.h - the server's state and the helpers its files share:
- * server.c (the loop, clients, sources, voice, the window) and
- * server_record.c (recording control and the frames it writes).
+ * server.c (the loop in named phases, sources, voice, keys, the window),
+ * server_client.c (the message pool, client rings, accept, read, auth and
+ * what clients send) and server_record.c (recording control and the
+ * frames it writes).
  */
 #ifndef REFLECTA_SERVER_IMPL_H
 #define REFLECTA_SERVER_IMPL_H
@@ -130,6 +132,23 @@ msg_t *server_encode(rf_server *s, const rf_message *msg, const rf_frame *frame,
                      const rf_take_meta *meta);
 void server_broadcast(rf_server *s, msg_t *m);
 void server_msg_release(msg_t *m);
+
+/* server_client.c: a message of at least cap bytes from the pool (refs 1),
+ * or NULL; the pool freed. */
+msg_t *server_msg_get(msg_pool *p, size_t cap);
+void server_msg_pool_drain(msg_pool *p);
+/* The Hello every new client gets first, from the current metadata. */
+void server_make_hello(rf_server *s);
+/* Accepts what waits on the listener (16 at most a turn). */
+void server_accept_clients(rf_server *s);
+/* Reads and handles what the client sent. 0, or <0 to drop the client. */
+int server_client_read(rf_server *s, client *c);
+/* Writes what the client takes now. 0, or RF_ECLOSED when it is gone. */
+int server_client_flush(client *c);
+/* Marks a client to be dropped at the next reap; frees the dropped ones. */
+void server_client_kill(client *c, const char *why);
+void server_reap_clients(rf_server *s);
+void server_client_free(client *c);
 
 /* server_record.c: a recording event to every client; a frame into the
  * running recording (its time from the recording's first frame). */
