@@ -20,3 +20,15 @@ add_executable(bench_filters ${CMAKE_CURRENT_SOURCE_DIR}/filters/bench_filters.c
 target_compile_options(bench_filters PRIVATE ${RF_WARNINGS})
 target_link_libraries(bench_filters PRIVATE reflecta)
 set_target_properties(bench_filters PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+
+# solve: the synthetic-truth generator and the error score of issue 13
+# (bench/solve/README.md); the generator reuses filters' synth.c.
+add_executable(solve_truth ${CMAKE_CURRENT_SOURCE_DIR}/solve/truth.c
+                           ${CMAKE_CURRENT_SOURCE_DIR}/solve/truth_motion.c
+                           ${CMAKE_CURRENT_SOURCE_DIR}/filters/synth.c)
+add_executable(solve_score ${CMAKE_CURRENT_SOURCE_DIR}/solve/score.c)
+foreach(t solve_truth solve_score)
+  target_compile_options(${t} PRIVATE ${RF_WARNINGS})
+  target_link_libraries(${t} PRIVATE reflecta m)
+  set_target_properties(${t} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+endforeach()

@@ -1,0 +1,319 @@
+/*
+ * score.c - solve_score: how far an exported BVH (`--rig kinect`) is from a
+ * reference take: the captured joints, or the truth of a solve_truth take.
+ *
+ * Our FK of the BVH (rf_bvh_fk: it agrees with Blender's import within
+ * 0.02 mm, tests/it_bvh_blender.sh) against the reference's joints at the
+ * BVH's frame times (linear between two reference frames that both have the
+ * joint in the wanted state and are at most 50 ms apart), after one
+ * similarity alignment (rotation, translation, scale; Umeyama) for the
+ * whole take. Prints key=value lines: mean, p95, max (cm), samples, the
+ * scale; per joint "joint NAME mean p95 samples"; and feet on the floor:
+ * skate (horizontal speed of a Foot joint while it is within 3 cm of the
+ * floor and below 0.5 m/s ... see README.md) and penetration below the
+ * reference's floor.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "reflecta/bvh.h"
+#include "reflecta/error.h"
+#include "reflecta/format.h"
+#include "reflecta/kinect.h"
+#include "reflecta/solve.h"
+
+#define TOOL "solve_score"
+#define NJ   RF_KJ_COUNT
+
+static int cmp_d(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static double pct(double *v, size_t n, double q)
+{
+    if (!n)
+        return NAN;
+    qsort(v, n, sizeof *v, cmp_d);
+    size_t k = (size_t)ceil(q * (double)n);
+    return v[k ? k - 1 : 0];
+}
+
+/* The reference's joint k of body slot b at time t (us), or 0. */
+static int ref_at(const rf_take *take, uint64_t id, int k, int64_t t, int want_tracked,
+                  rf_vec3 *out)
+{
+    size_t lo = 0, hi = take->count ? take->count - 1 : 0;
+    if (!take->count || t < take->frames[0].t_us - 1 || t > take->frames[hi].t_us + 1)
+        return 0;
+    while (hi - lo > 1) {
+        size_t mid = (lo + hi) / 2;
+        if (take->frames[mid].t_us <= t)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    const rf_joint *ja = NULL, *jb = NULL;
+    for (int s = 0; s < 2; s++) {
+        const rf_frame *fr = &take->frames[s ? hi : lo];
+        const rf_joint *j = NULL;
+        for (uint32_t b = 0; b < fr->body_count; b++)
+            if (fr->bodies[b].id == id)
+                j = &fr->bodies[b].joints[k];
+        if (!j || (want_tracked ? j->state != RF_TRACK_TRACKED : j->state == RF_TRACK_NOT_TRACKED))
+            return 0;
+        if (s)
+            jb = j;
+        else
+            ja = j;
+    }
+    int64_t ta = take->frames[lo].t_us, tb = take->frames[hi].t_us;
+    if (llabs(t - ta) <= 1) {
+        *out = ja->pos;
+        return 1;
+    }
+    if (llabs(t - tb) <= 1) {
+        *out = jb->pos;
+        return 1;
+    }
+    if (tb - ta > 50000)
+        return 0;
+    *out = rf_vec3_lerp(ja->pos, jb->pos, (float)((double)(t - ta) / (double)(tb - ta)));
+    return 1;
+}
+
+/* Similarity transform dst ~ s R src + t (Umeyama 1991), via Horn's
+ * quaternion for R; returns s. */
+static double similarity(const rf_vec3 *src, const rf_vec3 *dst, size_t n, double r[3][3],
+                         double t[3])
+{
+    double cs[3] = {0}, cd[3] = {0};
+    for (size_t i = 0; i < n; i++) {
+        cs[0] += src[i].x, cs[1] += src[i].y, cs[2] += src[i].z;
+        cd[0] += dst[i].x, cd[1] += dst[i].y, cd[2] += dst[i].z;
+    }
+    for (int a = 0; a < 3; a++)
+        cs[a] /= (double)n, cd[a] /= (double)n;
+    double m[3][3] = {{0}}, vs = 0;
+    for (size_t i = 0; i < n; i++) {
+        double a[3] = {src[i].x - cs[0], src[i].y - cs[1], src[i].z - cs[2]};
+        double b[3] = {dst[i].x - cd[0], dst[i].y - cd[1], dst[i].z - cd[2]};
+        for (int p = 0; p < 3; p++) {
+            vs += a[p] * a[p];
+            for (int q = 0; q < 3; q++)
+                m[p][q] += a[p] * b[q];
+        }
+    }
+    double xx = m[0][0], xy = m[0][1], xz = m[0][2], yx = m[1][0], yy = m[1][1], yz = m[1][2],
+           zx = m[2][0], zy = m[2][1], zz = m[2][2];
+    double nm[4][4] = {{xx + yy + zz, yz - zy, zx - xz, xy - yx},
+                       {yz - zy, xx - yy - zz, xy + yx, zx + xz},
+                       {zx - xz, xy + yx, -xx + yy - zz, yz + zy},
+                       {xy - yx, zx + xz, yz + zy, -xx - yy + zz}};
+    /* The largest eigenvector by power iteration on nm + c I (c makes it
+     * positive definite). */
+    double c = fabs(xx) + fabs(yy) + fabs(zz) + fabs(xy) + fabs(xz) + fabs(yx) + fabs(yz) +
+               fabs(zx) + fabs(zy) + 1e-12;
+    double q[4] = {1, 0.01, 0.01, 0.01};
+    for (int it = 0; it < 2000; it++) {
+        double nq[4];
+        for (int i = 0; i < 4; i++) {
+            nq[i] = c * q[i];
+            for (int j = 0; j < 4; j++)
+                nq[i] += nm[i][j] * q[j];
+        }
+        double l = sqrt(nq[0] * nq[0] + nq[1] * nq[1] + nq[2] * nq[2] + nq[3] * nq[3]);
+        for (int i = 0; i < 4; i++)
+            q[i] = nq[i] / l;
+    }
+    double w = q[0], x = q[1], y = q[2], z = q[3];
+    double rr[3][3] = {{1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)},
+                       {2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)},
+                       {2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)}};
+    memcpy(r, rr, sizeof rr);
+    /* s = trace(R^T M^T) / var(src): sum over i of b . R a. */
+    double num = 0;
+    for (size_t i = 0; i < n; i++) {
+        double a[3] = {src[i].x - cs[0], src[i].y - cs[1], src[i].z - cs[2]};
+        double b[3] = {dst[i].x - cd[0], dst[i].y - cd[1], dst[i].z - cd[2]};
+        for (int p = 0; p < 3; p++)
+            num += b[p] * (r[p][0] * a[0] + r[p][1] * a[1] + r[p][2] * a[2]);
+    }
+    double s = vs > 0 ? num / vs : 1.0;
+    for (int p = 0; p < 3; p++)
+        t[p] = cd[p] - s * (r[p][0] * cs[0] + r[p][1] * cs[1] + r[p][2] * cs[2]);
+    return s;
+}
+
+static rf_vec3 apply(double r[3][3], const double t[3], double s, rf_vec3 p)
+{
+    double v[3];
+    for (int a = 0; a < 3; a++)
+        v[a] = s * (r[a][0] * p.x + r[a][1] * p.y + r[a][2] * p.z) + t[a];
+    return rf_vec3_make((float)v[0], (float)v[1], (float)v[2]);
+}
+
+static void usage(FILE *fp)
+{
+    fprintf(fp, "usage: solve_score EXPORT.bvh REFERENCE [--body N] [--all-states]\n\n"
+                "Our FK of a `--rig kinect` BVH against the reference take's joints after one\n"
+                "similarity alignment. REFERENCE: any take (a capture: its Tracked joints; a\n"
+                "solve_truth truth: every joint). --body N: the N-th body of the reference in\n"
+                "order of first appearance (default 0). --all-states: Inferred joints count too.\n"
+                "Prints key=value lines (cm, cm/s, mm); see bench/solve/README.md.\n");
+}
+
+int main(int argc, char **argv)
+{
+    const char *bvh_path = NULL, *ref_path = NULL;
+    int body = 0, tracked = 1;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
+            usage(stdout);
+            return 0;
+        } else if (!strcmp(argv[i], "--body") && i + 1 < argc) {
+            body = atoi(argv[++i]);
+        } else if (!strcmp(argv[i], "--all-states")) {
+            tracked = 0;
+        } else if (argv[i][0] == '-') {
+            fprintf(stderr, TOOL ": unknown option %s\n", argv[i]);
+            return 2;
+        } else if (!bvh_path) {
+            bvh_path = argv[i];
+        } else if (!ref_path) {
+            ref_path = argv[i];
+        } else {
+            usage(stderr);
+            return 2;
+        }
+    }
+    if (!bvh_path || !ref_path) {
+        usage(stderr);
+        return 2;
+    }
+    char msg[512];
+    rf_bvh bvh;
+    rf_take ref;
+    if (rf_bvh_read_file(&bvh, bvh_path) < 0 ||
+        rf_take_read_file(&ref, ref_path, RF_FMT_UNKNOWN) < 0) {
+        fprintf(stderr, TOOL ": %s\n", rf_error_format(msg, sizeof msg));
+        return 1;
+    }
+    uint64_t ids[RF_MAX_BODIES * 8];
+    size_t nid = rf_take_body_ids(&ref, ids, sizeof ids / sizeof ids[0]);
+    if (body < 0 || (size_t)body >= nid) {
+        fprintf(stderr, TOOL ": %s has %zu bodies; no body %d\n", ref_path, nid, body);
+        return 1;
+    }
+    int map[NJ];
+    for (int k = 0; k < NJ; k++) {
+        map[k] = -1;
+        for (size_t j = 0; j < bvh.joint_count; j++)
+            if (!strcmp(bvh.joints[j].name, rf_kinect_joint_name(k)))
+                map[k] = (int)j;
+        if (map[k] < 0) {
+            fprintf(stderr, TOOL ": %s has no bone %s (export with --rig kinect)\n", bvh_path,
+                    rf_kinect_joint_name(k));
+            return 1;
+        }
+    }
+    size_t nf = bvh.frame_count, cap = nf * NJ;
+    rf_vec3 *fk = malloc((bvh.joint_count + 1) * sizeof *fk);
+    rf_vec3 *ours = malloc((cap + 1) * sizeof *ours), *src = malloc((cap + 1) * sizeof *src),
+            *dst = malloc((cap + 1) * sizeof *dst);
+    int *joint_of = malloc((cap + 1) * sizeof *joint_of);
+    size_t n = 0;
+    int64_t t0 = ref.count ? ref.frames[0].t_us : 0;
+    for (size_t f = 0; f < nf; f++) {
+        rf_bvh_fk(&bvh, f, fk, NULL);
+        double unit = rf_bvh_unit_scale(&bvh);
+        int64_t t = t0 + (int64_t)llround((double)f * bvh.frame_time * 1e6);
+        for (int k = 0; k < NJ; k++) {
+            ours[f * NJ + k] = rf_vec3_scale(fk[map[k]], (float)unit);
+            rf_vec3 p;
+            if (!ref_at(&ref, ids[body], k, t, tracked, &p))
+                continue;
+            src[n] = ours[f * NJ + k];
+            dst[n] = p;
+            joint_of[n] = k;
+            n++;
+        }
+    }
+    if (n < 10) {
+        fprintf(stderr, TOOL ": only %zu joint samples to compare\n", n);
+        return 1;
+    }
+    double r[3][3], t[3];
+    double s = similarity(src, dst, n, r, t);
+    double *err = malloc(n * sizeof *err), *tmp = malloc(n * sizeof *tmp), sum = 0, mx = 0;
+    for (size_t i = 0; i < n; i++) {
+        err[i] = rf_vec3_distance(apply(r, t, s, src[i]), dst[i]);
+        sum += err[i];
+        if (err[i] > mx)
+            mx = err[i];
+    }
+    printf("samples=%zu\nscale=%.4f\nmean_cm=%.3f\n", n, s, 100 * sum / (double)n);
+    memcpy(tmp, err, n * sizeof *tmp);
+    printf("p95_cm=%.3f\nmax_cm=%.3f\n", 100 * pct(tmp, n, 0.95), 100 * mx);
+    for (int k = 0; k < NJ; k++) {
+        size_t m = 0;
+        double js = 0;
+        for (size_t i = 0; i < n; i++)
+            if (joint_of[i] == k) {
+                tmp[m++] = err[i];
+                js += err[i];
+            }
+        if (m)
+            printf("joint %s %.3f %.3f %zu\n", rf_kinect_joint_name(k), 100 * js / (double)m,
+                   100 * pct(tmp, m, 0.95), m);
+    }
+    /*
+     * Feet. The floor: the 2nd percentile of the reference's Foot heights
+     * (+Y up in the reference's space). A foot is in contact while our Foot
+     * joint, aligned into that space, is within 3 cm of the floor; skate is
+     * its mean horizontal speed then, penetration how far it is below.
+     */
+    size_t nh = 0;
+    for (size_t i = 0; i < n; i++)
+        if (joint_of[i] == RF_KJ_FOOT_LEFT || joint_of[i] == RF_KJ_FOOT_RIGHT)
+            tmp[nh++] = dst[i].y;
+    if (nh > 10 && nf > 2) {
+        double floor_y = pct(tmp, nh, 0.02), skate = 0, pen = 0, pen_max = 0, dur = 0;
+        size_t contact = 0;
+        for (int side = 0; side < 2; side++) {
+            int k = side ? RF_KJ_FOOT_RIGHT : RF_KJ_FOOT_LEFT;
+            for (size_t f = 0; f + 1 < nf; f++) {
+                rf_vec3 a = apply(r, t, s, ours[f * NJ + k]),
+                        b = apply(r, t, s, ours[(f + 1) * NJ + k]);
+                if (a.y > floor_y + 0.03 || b.y > floor_y + 0.03)
+                    continue;
+                double h =
+                    sqrt((double)(b.x - a.x) * (b.x - a.x) + (double)(b.z - a.z) * (b.z - a.z));
+                skate += h;
+                dur += bvh.frame_time;
+                double d = floor_y - 0.5 * (a.y + b.y);
+                if (d > 0)
+                    pen += d;
+                if (d > pen_max)
+                    pen_max = d;
+                contact++;
+            }
+        }
+        printf("contact_share=%.3f\nskate_cms=%.3f\npenetration_mm=%.2f\npenetration_max_mm=%.2f\n",
+               (double)contact / (2.0 * (double)(nf - 1)), dur > 0 ? 100 * skate / dur : 0.0,
+               contact ? 1000 * pen / (double)contact : 0.0, 1000 * pen_max);
+    }
+    free(err);
+    free(tmp);
+    free(fk);
+    free(ours);
+    free(src);
+    free(dst);
+    free(joint_of);
+    rf_take_dispose(&ref);
+    rf_bvh_dispose(&bvh);
+    return 0;
+}
