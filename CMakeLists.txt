@@ -5,6 +5,9 @@ set(CMAKE_C_STANDARD 11)
 set(CMAKE_C_STANDARD_REQUIRED ON)
 set(CMAKE_C_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# Only RF_EXTERN declarations (include/reflecta/common.h) leave the shared library.
+set(CMAKE_C_VISIBILITY_PRESET hidden)
+set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
 
 option(RF_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(RF_WERROR "Treat warnings as errors" ON)
@@ -62,6 +65,11 @@ set_target_properties(rf_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 pkg_check_modules(EXPAT REQUIRED IMPORTED_TARGET expat)
 
+# ---- the version header, from project(VERSION) ----
+set(RF_GEN_INC ${CMAKE_BINARY_DIR}/include)
+configure_file(${CMAKE_SOURCE_DIR}/include/reflecta/version.h.in
+               ${RF_GEN_INC}/reflecta/version.h @ONLY)
+
 # ---- the library ----
 # One folder a stage (docs/design.md): core, io, filter, map, export, live, voice.
 set(RF_STAGES core io filter map export live voice)
@@ -73,7 +81,7 @@ foreach(stage ${RF_STAGES})
   list(APPEND RF_STAGE_DIRS ${CMAKE_SOURCE_DIR}/src/${stage})
 endforeach()
 add_library(reflecta STATIC ${RF_LIB_SRCS} $<TARGET_OBJECTS:rf_proto>)
-target_include_directories(reflecta PUBLIC ${CMAKE_SOURCE_DIR}/include
+target_include_directories(reflecta PUBLIC ${CMAKE_SOURCE_DIR}/include ${RF_GEN_INC}
                            PRIVATE ${RF_STAGE_DIRS} ${RF_PROTO_OUT})
 target_compile_options(reflecta PRIVATE ${RF_WARNINGS})
 target_link_libraries(reflecta PUBLIC PkgConfig::PROTOBUF_C Threads::Threads ${MATH_LIB})

@@ -14,7 +14,10 @@
 #include <stddef.h>
 #include <stdio.h>
 
+#include "reflecta/common.h"
 #include "reflecta/math.h"
+
+RF_BEGIN_DECL
 
 typedef enum {
     RF_BVH_XPOS = 0,
@@ -27,7 +30,7 @@ typedef enum {
 
 /* The channel's name as files spell it ("Xposition" ... "Zrotation"), "?"
  * out of range. */
-const char *rf_bvh_channel_name(rf_bvh_channel c);
+RF_EXTERN const char *rf_bvh_channel_name(rf_bvh_channel c);
 
 /* Parser limits: joints (End Sites included), motion values (frames x
  * channels) and the magnitude of any number in the file. */
@@ -65,9 +68,9 @@ typedef struct {
  * or RF_EPARSE / RF_ERANGE / RF_ENOMEM with rf_error_last() naming
  * line:column; on failure *out is untouched. Free with rf_bvh_dispose.
  */
-int rf_bvh_parse(rf_bvh *out, const char *text, size_t len, const char *name);
+RF_EXTERN int rf_bvh_parse(rf_bvh *out, const char *text, size_t len, const char *name);
 /* Reads and parses the file at path (as rf_bvh_parse; RF_EIO if unreadable). */
-int rf_bvh_read_file(rf_bvh *out, const char *path);
+RF_EXTERN int rf_bvh_read_file(rf_bvh *out, const char *path);
 /*
  * Writes bvh as text (LF, tab indentation, values as printf's %.6f, so a
  * re-read reproduces every value within 5e-7 plus float rounding). Joints
@@ -76,29 +79,31 @@ int rf_bvh_read_file(rf_bvh *out, const char *path);
  * (bad parent, channel range, End Site with channels or children, empty
  * name, non-finite value), RF_EIO on a write error.
  */
-int rf_bvh_write(FILE *fp, const rf_bvh *bvh);
+RF_EXTERN int rf_bvh_write(FILE *fp, const rf_bvh *bvh);
 /* Frees what rf_bvh_parse allocated and zeroes bvh; safe on a zeroed one. */
-void rf_bvh_dispose(rf_bvh *bvh);
+RF_EXTERN void rf_bvh_dispose(rf_bvh *bvh);
 
 /* Local rotation of joint j in frame f from its rotation channels (intrinsic
  * Euler in channel order, degrees in the file): "Zrotation Xrotation
  * Yrotation" is Rz * Rx * Ry. A frame index f >= frame_count gives the rest
  * pose (identity). */
-rf_quat rf_bvh_local_rotation(const rf_bvh *bvh, size_t f, size_t j);
+RF_EXTERN rf_quat rf_bvh_local_rotation(const rf_bvh *bvh, size_t f, size_t j);
 /* Local translation of joint j in frame f: offset plus position channels
  * (the offset alone for f >= frame_count). */
-rf_vec3 rf_bvh_local_translation(const rf_bvh *bvh, size_t f, size_t j);
+RF_EXTERN rf_vec3 rf_bvh_local_translation(const rf_bvh *bvh, size_t f, size_t j);
 /* World positions (file units) and rotations of every joint in frame f
  * (f >= frame_count: the rest pose); arrays of joint_count entries,
  * world_rot may be NULL (then at most RF_BVH_MAX_JOINTS joints are posed). */
-void rf_bvh_fk(const rf_bvh *bvh, size_t f, rf_vec3 *world_pos, rf_quat *world_rot);
+RF_EXTERN void rf_bvh_fk(const rf_bvh *bvh, size_t f, rf_vec3 *world_pos, rf_quat *world_rot);
 
 /* Largest extent (file units) of the rest pose's bounding box: the standing
  * height, or the arm span of a T-pose, which is about the same. */
-float rf_bvh_rest_height(const rf_bvh *bvh);
+RF_EXTERN float rf_bvh_rest_height(const rf_bvh *bvh);
 /* Metres per file unit, guessed from rf_bvh_rest_height (rule in bvh.c):
  * 1 (metres), 0.01 (centimetres), 0.001 (millimetres) or 0.0254 / 0.45
  * (the CMU database's unit). */
-double rf_bvh_unit_scale(const rf_bvh *bvh);
+RF_EXTERN double rf_bvh_unit_scale(const rf_bvh *bvh);
+
+RF_END_DECL
 
 #endif

@@ -12,8 +12,11 @@
 
 #include <stdint.h>
 
+#include "reflecta/common.h"
 #include "reflecta/protocol.h"
 #include "reflecta/take.h"
+
+RF_BEGIN_DECL
 
 typedef struct rf_client rf_client;
 
@@ -37,7 +40,7 @@ typedef struct {
     uint64_t bytes;    /* bytes received */
 } rf_client_stats;
 
-void rf_client_options_init(rf_client_options *opt);
+RF_EXTERN void rf_client_options_init(rf_client_options *opt);
 
 /*
  * Connects to addr (transport.h syntax; NULL: the default), sends our
@@ -45,25 +48,25 @@ void rf_client_options_init(rf_client_options *opt);
  * On success *out owns the connection (rf_client_free). RF_EIO when there
  * is no server or it does not answer in time.
  */
-int rf_client_connect(rf_client **out, const char *addr, const rf_client_options *opt);
+RF_EXTERN int rf_client_connect(rf_client **out, const char *addr, const rf_client_options *opt);
 
 /* The stream's metadata from the server's Hello (Kinect v2 if it sent none). */
-const rf_take_meta *rf_client_meta(const rf_client *c);
+RF_EXTERN const rf_take_meta *rf_client_meta(const rf_client *c);
 /* The server's Hello (version, software, source). */
-const rf_hello *rf_client_server_hello(const rf_client *c);
+RF_EXTERN const rf_hello *rf_client_server_hello(const rf_client *c);
 /* The descriptor to poll for POLLIN. */
-int rf_client_fd(const rf_client *c);
+RF_EXTERN int rf_client_fd(const rf_client *c);
 
 /*
  * Returns the next message: 1 with *ev filled, 0 when none came within
  * timeout_ms (0: do not wait, -1: wait for ever), RF_ECLOSED when the
  * server closed the connection, another <0 code on a protocol error.
  */
-int rf_client_next(rf_client *c, rf_client_event *ev, int timeout_ms);
+RF_EXTERN int rf_client_next(rf_client *c, rf_client_event *ev, int timeout_ms);
 
 /* Sends a control (start/stop/toggle recording with an optional file
  * name as arg, or a mark with arg as its label). */
-int rf_client_control(rf_client *c, rf_control_type type, const char *arg);
+RF_EXTERN int rf_client_control(rf_client *c, rf_control_type type, const char *arg);
 
 /*
  * Sends one rendered image (h->width * h->height pixels of h->format,
@@ -71,10 +74,12 @@ int rf_client_control(rf_client *c, rf_control_type type, const char *arg);
  * the server to take it. 0, RF_EAGAIN on timeout (the stream is then
  * broken: close the client), RF_ECLOSED, or RF_EINVAL for a bad header.
  */
-int rf_client_send_image(rf_client *c, const rf_image_header *h, const void *pixels,
-                         int timeout_ms);
+RF_EXTERN int rf_client_send_image(rf_client *c, const rf_image_header *h, const void *pixels,
+                                   int timeout_ms);
 
-void rf_client_stats_get(const rf_client *c, rf_client_stats *out);
-void rf_client_free(rf_client *c);
+RF_EXTERN void rf_client_stats_get(const rf_client *c, rf_client_stats *out);
+RF_EXTERN void rf_client_free(rf_client *c);
+
+RF_END_DECL
 
 #endif

@@ -11,6 +11,10 @@
 
 #include <stddef.h>
 
+#include "reflecta/common.h"
+
+RF_BEGIN_DECL
+
 /* X-macro list: name, value, description. */
 #define RF_ERROR_LIST(X)                                                                           \
     X(RF_OK, 0, "success")                                                                         \
@@ -43,30 +47,32 @@ typedef struct {
 } rf_error;
 
 /* Returns the static description of an RF_E* code. */
-const char *rf_strerror(int code);
+RF_EXTERN const char *rf_strerror(int code);
 
 /*
  * Returns the last error recorded on this thread; never NULL. The
  * pointer stays valid until the next failing call on the same thread.
  */
-const rf_error *rf_error_last(void);
+RF_EXTERN const rf_error *rf_error_last(void);
 
 /* Clears the last error of this thread. */
-void rf_error_clear(void);
+RF_EXTERN void rf_error_clear(void);
 
 /*
  * Records an error and returns code, so a caller can write
  * `return rf_error_set(RF_EPARSE, path, line, col, "...", ...);`.
  * where may be NULL. line/column 0 mean "not applicable".
  */
-int rf_error_set(int code, const char *where, long line, long column, const char *fmt, ...)
+RF_EXTERN int rf_error_set(int code, const char *where, long line, long column, const char *fmt,
+                           ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 5, 6)))
 #endif
     ;
 
 /* Like rf_error_set but with a byte offset instead of line:column. */
-int rf_error_set_offset(int code, const char *where, long long offset, const char *fmt, ...)
+RF_EXTERN int rf_error_set_offset(int code, const char *where, long long offset, const char *fmt,
+                                  ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 4, 5)))
 #endif
@@ -76,6 +82,8 @@ int rf_error_set_offset(int code, const char *where, long long offset, const cha
  * Formats the last error as one line: "file:line:col: message",
  * "file: byte N: message" or "file: message". Returns buf.
  */
-char *rf_error_format(char *buf, size_t size);
+RF_EXTERN char *rf_error_format(char *buf, size_t size);
+
+RF_END_DECL
 
 #endif

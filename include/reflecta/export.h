@@ -14,9 +14,12 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "reflecta/common.h"
 #include "reflecta/face.h"
 #include "reflecta/format.h"
 #include "reflecta/take.h"
+
+RF_BEGIN_DECL
 
 /* ---- the time grid ---- */
 
@@ -37,9 +40,10 @@ typedef struct {
  * RF_EINVAL for a take without samples, RF_ERANGE for fps outside
  * 0.1..10000 or more than 50 million frames, RF_ENOMEM.
  */
-int rf_export_grid_make(rf_export_grid *out, const rf_take *take, double fps, const char *where);
+RF_EXTERN int rf_export_grid_make(rf_export_grid *out, const rf_take *take, double fps,
+                                  const char *where);
 /* Time of grid point k, microseconds: t0 + k / fps, rounded. */
-int64_t rf_export_grid_time(const rf_export_grid *grid, size_t k);
+RF_EXTERN int64_t rf_export_grid_time(const rf_export_grid *grid, size_t k);
 
 /* ---- the face ---- */
 
@@ -63,33 +67,37 @@ typedef struct {
  * map), RF_EUNSUP (map_name given and the take's set cannot map to it),
  * RF_ENOMEM. Free with rf_export_face_dispose.
  */
-int rf_export_face_init(rf_export_face *out, rf_take *take, const char *map_name,
-                        const char *default_map);
+RF_EXTERN int rf_export_face_init(rf_export_face *out, rf_take *take, const char *map_name,
+                                  const char *default_map);
 /*
  * Weights (count of them, 0..1 as above) at time t_us: linear between the
  * two face samples around it, the nearest held outside them. Returns 1, or
  * 0 when the take has no face samples (out untouched).
  */
-int rf_export_face_sample(const rf_export_face *face, int64_t t_us, float *out);
+RF_EXTERN int rf_export_face_sample(const rf_export_face *face, int64_t t_us, float *out);
 /* Weights of face sample k of face->track (0 <= k < track.count), 0..1;
  * its time in *t_us. */
-void rf_export_face_at(const rf_export_face *face, size_t k, float *out, int64_t *t_us);
-void rf_export_face_dispose(rf_export_face *face);
+RF_EXTERN void rf_export_face_at(const rf_export_face *face, size_t k, float *out, int64_t *t_us);
+RF_EXTERN void rf_export_face_dispose(rf_export_face *face);
 
 /* Checks the options every rig exporter shares: a built-in rig, only on a
  * Kinect take, and a known face map. where names the output in errors. */
-int rf_export_check_options(const rf_write_options *opt, const rf_take_meta *meta,
-                            const char *where);
+RF_EXTERN int rf_export_check_options(const rf_write_options *opt, const rf_take_meta *meta,
+                                      const char *where);
 
 /* "<stem>.body<k><ext>" beside path (the stem drops ext when path ends in
  * it): the file of the k-th body of a multi-person export. */
-void rf_export_body_path(char *out, size_t size, const char *path, const char *ext, size_t k);
+RF_EXTERN void rf_export_body_path(char *out, size_t size, const char *path, const char *ext,
+                                   size_t k);
 
 /*
  * Writes path through a temporary file beside it: write_fn(fp, ctx) fills
  * it, and it is renamed into place when that and the close succeed; on
  * failure nothing is left behind. Returns write_fn's code or RF_EIO/RF_EINVAL.
  */
-int rf_export_write_file(const char *path, int (*write_fn)(FILE *fp, void *ctx), void *ctx);
+RF_EXTERN int rf_export_write_file(const char *path, int (*write_fn)(FILE *fp, void *ctx),
+                                   void *ctx);
+
+RF_END_DECL
 
 #endif

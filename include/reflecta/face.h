@@ -28,9 +28,12 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "reflecta/common.h"
 #include "reflecta/kinect.h"
 #include "reflecta/math.h"
 #include "reflecta/take.h"
+
+RF_BEGIN_DECL
 
 /* ---- calibrated ranges ---- */
 
@@ -49,15 +52,15 @@ typedef struct {
 enum { RF_FACE_CALIB_REPAIR = 1u << 0 };
 
 /* The original's Face.calib ranges (REFERENCE 1.4), power 3. */
-void rf_face_calib_init_original(rf_face_calib *calib);
+RF_EXTERN void rf_face_calib_init_original(rf_face_calib *calib);
 /* The SDK's nominal ranges: [-1, 1] for JawSlideRight and the two
  * eyebrowLowerer units, [0, 1] for the rest; power 3. */
-void rf_face_calib_init_sdk(rf_face_calib *calib);
+RF_EXTERN void rf_face_calib_init_sdk(rf_face_calib *calib);
 /* 0 when every range is finite with min < max and power is finite in
  * [0.1, 10]; otherwise RF_ERANGE naming the first bad unit. */
-int rf_face_calib_validate(const rf_face_calib *calib);
+RF_EXTERN int rf_face_calib_validate(const rf_face_calib *calib);
 /* 1 when unit's range is signed (min < 0): x < 0 shapes to a negative weight. */
-int rf_face_calib_is_signed(const rf_face_calib *calib, int unit);
+RF_EXTERN int rf_face_calib_is_signed(const rf_face_calib *calib, int unit);
 
 /*
  * Parses the original's Face.calib XML (data, size bytes; where names it in
@@ -68,8 +71,8 @@ int rf_face_calib_is_signed(const rf_face_calib *calib, int unit);
  * missing value, not 17 units), RF_ERANGE (min >= max, non-finite). On
  * failure *out is untouched. RF_EUNSUP when built without expat.
  */
-int rf_face_calib_parse_xml(rf_face_calib *out, const char *data, size_t size, const char *where,
-                            unsigned flags);
+RF_EXTERN int rf_face_calib_parse_xml(rf_face_calib *out, const char *data, size_t size,
+                                      const char *where, unsigned flags);
 /*
  * Parses our own plain calibration text: one unit a line, "NAME MIN MAX"
  * (NAME as the SDK's FaceShapeAnimations, case-insensitive, so .NET's
@@ -77,16 +80,16 @@ int rf_face_calib_parse_xml(rf_face_calib *out, const char *data, size_t size, c
  * blank lines. Units not listed keep the original's range. Errors name the
  * line and column: unknown names, duplicates, bad numbers, min >= max.
  */
-int rf_face_calib_parse(rf_face_calib *out, const char *text, size_t size, const char *where,
-                        unsigned flags);
+RF_EXTERN int rf_face_calib_parse(rf_face_calib *out, const char *text, size_t size,
+                                  const char *where, unsigned flags);
 /* Reads a calibration file (at most 1 MiB): XML when its first non-blank
  * character is '<', our own text otherwise. */
-int rf_face_calib_read_file(rf_face_calib *out, const char *path, unsigned flags);
+RF_EXTERN int rf_face_calib_read_file(rf_face_calib *out, const char *path, unsigned flags);
 /* Writes calib in our own text format (rf_face_calib_parse reads it back). */
-int rf_face_calib_write(const rf_face_calib *calib, FILE *fp);
+RF_EXTERN int rf_face_calib_write(const rf_face_calib *calib, FILE *fp);
 
 /* Unit index by FaceShapeAnimations name, case-insensitive; -1 if unknown. */
-int rf_face_unit_from_name(const char *name);
+RF_EXTERN int rf_face_unit_from_name(const char *name);
 
 /* ---- shaping ---- */
 
@@ -105,7 +108,7 @@ enum {
  * (the formula's |x|) and 0 with RF_FACE_CLAMP. A zero peak gives 0, a
  * non-finite x gives 0.
  */
-float rf_face_shape(const rf_face_calib *calib, int unit, float x, unsigned flags);
+RF_EXTERN float rf_face_shape(const rf_face_calib *calib, int unit, float x, unsigned flags);
 
 /* ---- mappings (facemap.c): the tables in one place ---- */
 
@@ -145,15 +148,15 @@ typedef struct {
 } rf_face_map;
 
 /* The maps, in a fixed order (mixamo, arkit, vrm, kinect). */
-size_t rf_face_map_count(void);
-const rf_face_map *rf_face_map_at(size_t index);
+RF_EXTERN size_t rf_face_map_count(void);
+RF_EXTERN const rf_face_map *rf_face_map_at(size_t index);
 /* Map by name (exact), or NULL. */
-const rf_face_map *rf_face_map_find(const char *name);
+RF_EXTERN const rf_face_map *rf_face_map_find(const char *name);
 /* Like rf_face_map_find, but an unknown name is RF_ENOTFOUND with a message
  * listing the known ones. */
-int rf_face_map_lookup(const rf_face_map **out, const char *name);
+RF_EXTERN int rf_face_map_lookup(const rf_face_map **out, const char *name);
 /* Index of a target by name (exact), or -1. */
-int rf_face_map_target_index(const rf_face_map *map, const char *name);
+RF_EXTERN int rf_face_map_target_index(const rf_face_map *map, const char *name);
 
 /*
  * Maps one sample: units are the 17 raw Kinect values; out holds
@@ -166,8 +169,8 @@ int rf_face_map_target_index(const rf_face_map *map, const char *name);
  * its target as it was; with it every target starts the sample at 0.
  * Returns the number of repaired inputs (non-finite units taken as 0).
  */
-size_t rf_face_map_apply(float *out, const rf_face_map *map, const rf_face_calib *calib,
-                         unsigned flags, const float units[RF_KF_COUNT]);
+RF_EXTERN size_t rf_face_map_apply(float *out, const rf_face_map *map, const rf_face_calib *calib,
+                                   unsigned flags, const float units[RF_KF_COUNT]);
 
 /* ---- frame-level mapping: what `convert --face` and exporters call ---- */
 
@@ -182,17 +185,18 @@ typedef struct rf_face_mapper rf_face_mapper;
  * RF_EUNSUP; an unknown map name is RF_ENOTFOUND; a bad calib RF_ERANGE.
  * *out is freed with rf_face_mapper_free.
  */
-int rf_face_mapper_create(rf_face_mapper **out, const rf_take_meta *in, const char *map_name,
-                          const rf_face_calib *calib, unsigned flags);
+RF_EXTERN int rf_face_mapper_create(rf_face_mapper **out, const rf_take_meta *in,
+                                    const char *map_name, const rf_face_calib *calib,
+                                    unsigned flags);
 /* Rewrites meta's face set, channel count and names to the mapper's output. */
-void rf_face_mapper_meta(const rf_face_mapper *mapper, rf_take_meta *meta);
+RF_EXTERN void rf_face_mapper_meta(const rf_face_mapper *mapper, rf_take_meta *meta);
 /* Maps frame's face weights in place (frames without RF_FRAME_FACE pass),
  * in the target set's native unit. Keeps the state the original behaviour
  * needs, so frames must come in time order. Returns the repairs made. */
-size_t rf_face_mapper_apply(rf_face_mapper *mapper, rf_frame *frame);
+RF_EXTERN size_t rf_face_mapper_apply(rf_face_mapper *mapper, rf_frame *frame);
 /* The map in use, NULL for a take without face channels. */
-const rf_face_map *rf_face_mapper_map(const rf_face_mapper *mapper);
-void rf_face_mapper_free(rf_face_mapper *mapper);
+RF_EXTERN const rf_face_map *rf_face_mapper_map(const rf_face_mapper *mapper);
+RF_EXTERN void rf_face_mapper_free(rf_face_mapper *mapper);
 
 /* ---- face/body alignment ---- */
 
@@ -210,8 +214,8 @@ typedef struct {
 } rf_face_track;
 
 /* Builds the index (O(n log n)); 0 or RF_ENOMEM. */
-int rf_face_track_init(rf_face_track *track, const rf_take *take);
-void rf_face_track_dispose(rf_face_track *track);
+RF_EXTERN int rf_face_track_init(rf_face_track *track, const rf_take *take);
+RF_EXTERN void rf_face_track_dispose(rf_face_track *track);
 /*
  * The face at time t_us (microseconds, the take's clock): the nearest
  * sample, or the interpolation of the two around t_us. Outside the face
@@ -222,19 +226,19 @@ void rf_face_track_dispose(rf_face_track *track);
  * for NEAREST, to t_us for an interpolation), 0 when there is no face
  * within reach (*out untouched).
  */
-int rf_face_track_sample(rf_face *out, const rf_face_track *track, int64_t t_us,
-                         rf_face_interp interp, int64_t max_gap_us);
+RF_EXTERN int rf_face_track_sample(rf_face *out, const rf_face_track *track, int64_t t_us,
+                                   rf_face_interp interp, int64_t max_gap_us);
 /* One-off form of rf_face_track_sample on a take: builds and drops a
  * track; 1, 0 or RF_ENOMEM. Use a track for many samples. */
-int rf_face_sample(rf_face *out, const rf_take *take, int64_t t_us, rf_face_interp interp,
-                   int64_t max_gap_us);
+RF_EXTERN int rf_face_sample(rf_face *out, const rf_take *take, int64_t t_us, rf_face_interp interp,
+                             int64_t max_gap_us);
 
 /* ---- head pose ---- */
 
 /* Head rotation from yaw (about +Y), pitch (about +X) and roll (about +Z),
  * radians, applied in that order (intrinsic YXZ), as Live Link Face's
  * HeadYaw/HeadPitch/HeadRoll. Zero angles give identity. */
-rf_quat rf_face_head_from_ypr(float yaw, float pitch, float roll);
+RF_EXTERN rf_quat rf_face_head_from_ypr(float yaw, float pitch, float roll);
 /*
  * Gives a Kinect body's Head joint (a leaf: the body tracker has no
  * orientation for it) the face tracker's head rotation, times offset
@@ -243,13 +247,13 @@ rf_quat rf_face_head_from_ypr(float yaw, float pitch, float roll);
  * joint's position is left as the body tracker gave it. Returns 1 when set,
  * 0 when the face has no head pose or meta is not a Kinect joint set.
  */
-int rf_face_head_apply(rf_body *body, const rf_take_meta *meta, const rf_face *face,
-                       rf_quat offset);
+RF_EXTERN int rf_face_head_apply(rf_body *body, const rf_take_meta *meta, const rf_face *face,
+                                 rf_quat offset);
 
 /* The channel a mirrored face reads for name: the first "Left" or "Right"
  * in it swapped ("eyeBlinkLeft" <-> "eyeBlinkRight", "Blink_Left" <->
  * "Blink_Right"); a name with neither is copied. */
-void rf_face_mirror_name(char *out, size_t size, const char *name);
+RF_EXTERN void rf_face_mirror_name(char *out, size_t size, const char *name);
 
 /* ---- synthetic face (face_synth.c) ---- */
 
@@ -261,16 +265,16 @@ void rf_face_mirror_name(char *out, size_t size, const char *name);
  * a 0.2 s blink of both eyes every 3.7 s. Values are raw Kinect units
  * within the original's calibrated ranges. Negative times count as 0.
  */
-void rf_face_synth_units(float units[RF_KF_COUNT], int64_t t_us);
+RF_EXTERN void rf_face_synth_units(float units[RF_KF_COUNT], int64_t t_us);
 /* Name of the expression the script holds or moves to at t_us. */
-const char *rf_face_synth_expression(int64_t t_us);
+RF_EXTERN const char *rf_face_synth_expression(int64_t t_us);
 /* Fills face with the synthetic sample at t_us: weights (17), a slow
  * head sway (yaw, pitch, roll under 0.2 rad), quality 1. */
-void rf_face_synth_fill(rf_face *face, int64_t t_us);
+RF_EXTERN void rf_face_synth_fill(rf_face *face, int64_t t_us);
 /* A take of duration_us of the synthetic face at fps (0 < fps <= 1000):
  * Kinect metadata, Kinect 17 face set, face-only frames from t = 0.
  * RF_EINVAL for bad arguments, RF_ENOMEM. take is initialized here. */
-int rf_face_synth_take(rf_take *take, int64_t duration_us, float fps);
+RF_EXTERN int rf_face_synth_take(rf_take *take, int64_t duration_us, float fps);
 
 /* ---- Live Link Face timecodes (llf.c) ---- */
 
@@ -282,11 +286,13 @@ typedef struct {
 /* Parses "HH:MM:SS:FF" or "HH:MM:SS:FF.fff" (';' accepted before FF, as
  * drop-frame timecodes write it): hours 0..23, minutes and seconds 0..59,
  * frames 0 to under 120. 0 or RF_EPARSE (no error detail recorded). */
-int rf_face_timecode_parse(rf_timecode *out, const char *text);
+RF_EXTERN int rf_face_timecode_parse(rf_timecode *out, const char *text);
 /* Seconds since midnight at frame rate fps. */
-double rf_face_timecode_seconds(const rf_timecode *tc, double fps);
+RF_EXTERN double rf_face_timecode_seconds(const rf_timecode *tc, double fps);
 /* The frame rate a file implies from the largest frame number it holds:
  * the smallest of 24, 25, 30, 50, 60 above it, 0 when none is. */
-double rf_face_timecode_rate(double max_frames);
+RF_EXTERN double rf_face_timecode_rate(double max_frames);
+
+RF_END_DECL
 
 #endif

@@ -37,9 +37,12 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "reflecta/common.h"
 #include "reflecta/format.h"
 #include "reflecta/math.h"
 #include "reflecta/take.h"
+
+RF_BEGIN_DECL
 
 /* The default chains. Live (causal, no added lag): reject glitches, bridge
  * gaps, a Kalman filter with the noise measured per joint, then the Kinect
@@ -68,16 +71,16 @@ typedef struct {
 /* Prepares an empty queue of size samples (1..RF_AVERAGE_MAX; the paper
  * used 8). Returns 0 or RF_EINVAL. One rf_average serves one kind of value:
  * use only the _float, only the _vec3 or only the _quat call on it. */
-int rf_average_init(rf_average *f, unsigned size);
-void rf_average_reset(rf_average *f);
+RF_EXTERN int rf_average_init(rf_average *f, unsigned size);
+RF_EXTERN void rf_average_reset(rf_average *f);
 /* Pushes x (dropping the oldest sample once N are queued) and returns the
  * mean of the queued samples. */
-float rf_average_float(rf_average *f, float x);
-rf_vec3 rf_average_vec3(rf_average *f, rf_vec3 x);
+RF_EXTERN float rf_average_float(rf_average *f, float x);
+RF_EXTERN rf_vec3 rf_average_vec3(rf_average *f, rf_vec3 x);
 /* Quaternion mean: oldest first, each sample is negated when it points away
  * from the running sum, then the sum is normalized (the original forgot the
  * normalization). */
-rf_quat rf_average_quat(rf_average *f, rf_quat q);
+RF_EXTERN rf_quat rf_average_quat(rf_average *f, rf_quat q);
 
 /* ---- DESP, double exponential smoothing-based prediction (LaViola 2003) ---- */
 typedef struct {
@@ -89,16 +92,16 @@ typedef struct {
 } rf_desp;
 
 /* Returns 0 or RF_EINVAL (alpha outside (0, 1), predict outside [0, 100]). */
-int rf_desp_init(rf_desp *f, float alpha, float predict);
-void rf_desp_reset(rf_desp *f);
+RF_EXTERN int rf_desp_init(rf_desp *f, float alpha, float predict);
+RF_EXTERN void rf_desp_reset(rf_desp *f);
 /*
  * S1 = a*x + (1-a)*S1', S2 = a*S1 + (1-a)*S2' (both start at the first x),
  * output (2 + a*tau/(1-a))*S1 - (1 + a*tau/(1-a))*S2. The prediction is
  * linear in tau, so a fractional tau equals the interpolation between the
  * floor and ceil horizons exactly.
  */
-float rf_desp_float(rf_desp *f, float x);
-rf_vec3 rf_desp_vec3(rf_desp *f, rf_vec3 x);
+RF_EXTERN float rf_desp_float(rf_desp *f, float x);
+RF_EXTERN rf_vec3 rf_desp_vec3(rf_desp *f, rf_vec3 x);
 
 /* ---- quaternion DESP (the original's orientation filter, Holt-style) ---- */
 typedef enum { RF_QDESP_LOW = 0, RF_QDESP_MEDIUM = 1, RF_QDESP_HIGH = 2 } rf_qdesp_preset;
@@ -123,10 +126,10 @@ typedef struct {
 /* Fills p with a preset (Smoothing, Correction, Prediction, Jitter, MaxDev):
  * Low 0.5/0.5/0.5/0.05/0.04, Medium 0.5/0.1/0.5/0.1/0.1, High (the original's
  * default) 0.7/0.3/1.0/1.0/1.0; original trend direction. */
-void rf_qdesp_params_preset(rf_qdesp_params *p, rf_qdesp_preset preset);
+RF_EXTERN void rf_qdesp_params_preset(rf_qdesp_params *p, rf_qdesp_preset preset);
 /* Returns 0 or RF_EINVAL for parameters out of range. */
-int rf_qdesp_init(rf_qdesp *f, const rf_qdesp_params *p);
-void rf_qdesp_reset(rf_qdesp *f);
+RF_EXTERN int rf_qdesp_init(rf_qdesp *f, const rf_qdesp_params *p);
+RF_EXTERN void rf_qdesp_reset(rf_qdesp *f);
 /*
  * With a = angle(v, prevF) in degrees and between(a, b) = a^-1 * b:
  * F = a <= Jitter ? slerp(prevF, v, a/Jitter) : v;
@@ -135,7 +138,7 @@ void rf_qdesp_reset(rf_qdesp *f);
  * P = slerp(F, P, MaxDev/angle). Shortest arcs throughout; returns P
  * normalized. The first sample initialises F = v, T = identity.
  */
-rf_quat rf_qdesp_update(rf_qdesp *f, rf_quat q);
+RF_EXTERN rf_quat rf_qdesp_update(rf_qdesp *f, rf_quat q);
 
 /* ---- Holt double exponential joint filter (Kinect SDK) ---- */
 typedef struct {
@@ -157,9 +160,9 @@ typedef struct {
  * "v2" (Microsoft's Kinect v2 KinectJointFilter 0.25/0.25/0.25/0.03/0.05),
  * and the original's quaternion presets read as metres: "low", "medium",
  * "high". Returns 0 or RF_EINVAL. */
-int rf_holt_params_preset(rf_holt_params *p, const char *name);
-int rf_holt_init(rf_holt *f, const rf_holt_params *p);
-void rf_holt_reset(rf_holt *f);
+RF_EXTERN int rf_holt_params_preset(rf_holt_params *p, const char *name);
+RF_EXTERN int rf_holt_init(rf_holt *f, const rf_holt_params *p);
+RF_EXTERN void rf_holt_reset(rf_holt *f);
 /*
  * Sample 1: F = x, T = 0. Sample 2: F = (x + raw')/2, T = lerp(T', F - F',
  * C). Then: d = |x - F'|, F = d <= J ? lerp(F', x, d/J) : x; F = lerp(F,
@@ -168,7 +171,7 @@ void rf_holt_reset(rf_holt *f);
  * With fast > 0, S is replaced by S / (1 + (|T'|/fast)^2): full smoothing
  * at rest, little in fast motion, where it would only lag.
  */
-rf_vec3 rf_holt_update(rf_holt *f, rf_vec3 x);
+RF_EXTERN rf_vec3 rf_holt_update(rf_holt *f, rf_vec3 x);
 
 /* ---- 1 Euro filter (Casiez, Roussel, Vogel, CHI 2012) ---- */
 typedef struct {
@@ -186,8 +189,8 @@ typedef struct {
     float out[4]; /* the last output (differs from x with comp > 0) */
 } rf_oneeuro;
 
-int rf_oneeuro_init(rf_oneeuro *f, const rf_oneeuro_params *p);
-void rf_oneeuro_reset(rf_oneeuro *f);
+RF_EXTERN int rf_oneeuro_init(rf_oneeuro *f, const rf_oneeuro_params *p);
+RF_EXTERN void rf_oneeuro_reset(rf_oneeuro *f);
 /*
  * dt is the time since the previous sample in seconds (> 0; a non-positive
  * or non-finite dt is replaced by 1/30). The derivative is (x - x^')/dt,
@@ -199,9 +202,9 @@ void rf_oneeuro_reset(rf_oneeuro *f);
  * samples: strong smoothing at rest without its delay in motion (an
  * extension; comp 0 is the paper's filter).
  */
-float rf_oneeuro_float(rf_oneeuro *f, float x, float dt);
-rf_vec3 rf_oneeuro_vec3(rf_oneeuro *f, rf_vec3 x, float dt);
-rf_quat rf_oneeuro_quat(rf_oneeuro *f, rf_quat q, float dt);
+RF_EXTERN float rf_oneeuro_float(rf_oneeuro *f, float x, float dt);
+RF_EXTERN rf_vec3 rf_oneeuro_vec3(rf_oneeuro *f, rf_vec3 x, float dt);
+RF_EXTERN rf_quat rf_oneeuro_quat(rf_oneeuro *f, rf_quat q, float dt);
 
 /* ---- constant-acceleration Kalman filter, one coordinate ---- */
 typedef struct {
@@ -213,13 +216,13 @@ typedef struct {
 } rf_kalman;
 
 /* Returns 0 or RF_EINVAL (q or r not positive and finite). */
-int rf_kalman_init(rf_kalman *k, double q, double r);
-void rf_kalman_reset(rf_kalman *k);
+RF_EXTERN int rf_kalman_init(rf_kalman *k, double q, double r);
+RF_EXTERN void rf_kalman_reset(rf_kalman *k);
 /* Advances the state by dt seconds (dt > 0). */
-void rf_kalman_predict(rf_kalman *k, double dt);
+RF_EXTERN void rf_kalman_predict(rf_kalman *k, double dt);
 /* Measurement update with z at variance r*scale; returns the innovation's
  * squared Mahalanobis distance (0 for the first sample). */
-double rf_kalman_update(rf_kalman *k, double z, double scale);
+RF_EXTERN double rf_kalman_update(rf_kalman *k, double z, double scale);
 
 /* ==== the chain ==== */
 
@@ -244,16 +247,16 @@ typedef struct {
  * rf_chain_free). On failure *out is untouched and the error (rf_error_last)
  * names the offending stage or parameter and lists the valid ones.
  */
-int rf_chain_parse(rf_chain **out, const char *spec, const rf_take_meta *meta);
-void rf_chain_free(rf_chain *chain);
+RF_EXTERN int rf_chain_parse(rf_chain **out, const char *spec, const rf_take_meta *meta);
+RF_EXTERN void rf_chain_free(rf_chain *chain);
 /* The chain in canonical form, every parameter spelled out. */
-const char *rf_chain_spec(const rf_chain *chain);
+RF_EXTERN const char *rf_chain_spec(const rf_chain *chain);
 /* 1 when the chain holds an offline stage (needs rf_chain_apply_take). */
-int rf_chain_needs_take(const rf_chain *chain);
+RF_EXTERN int rf_chain_needs_take(const rf_chain *chain);
 /* Number of stages (0 for "none"). */
-size_t rf_chain_stage_count(const rf_chain *chain);
+RF_EXTERN size_t rf_chain_stage_count(const rf_chain *chain);
 /* Forgets every body's state (a new take); keeps the statistics. */
-void rf_chain_reset(rf_chain *chain);
+RF_EXTERN void rf_chain_reset(rf_chain *chain);
 /*
  * Filters frame in place: bodies are matched to their state by tracking id,
  * joints are filtered per stage, face weights by the stages that ask for
@@ -261,14 +264,14 @@ void rf_chain_reset(rf_chain *chain);
  * filter state. Returns 0, or RF_EUNSUP for a chain that needs the whole
  * take.
  */
-int rf_chain_apply(rf_chain *chain, rf_frame *frame);
+RF_EXTERN int rf_chain_apply(rf_chain *chain, rf_frame *frame);
 /*
  * Filters a whole take in place: causal stages frame by frame in order, the
  * offline stage over the take at once. Resets the chain first. Returns 0 or
  * RF_ENOMEM.
  */
-int rf_chain_apply_take(rf_chain *chain, rf_take *take);
-void rf_chain_stats_get(const rf_chain *chain, rf_chain_stats *out);
+RF_EXTERN int rf_chain_apply_take(rf_chain *chain, rf_take *take);
+RF_EXTERN void rf_chain_stats_get(const rf_chain *chain, rf_chain_stats *out);
 
 /* ---- running a chain from a reader into a writer (convert) ---- */
 /* Called for each frame after filtering, before it is written; nonzero
@@ -285,8 +288,9 @@ typedef void (*rf_chain_progress_fn)(void *user, uint64_t frames);
  * *frames_out (may be NULL) receives the frame count. Returns 0 or the first
  * negative RF_E* code; the writer is left open either way (close or abort).
  */
-int rf_chain_run(rf_chain *chain, rf_reader *reader, rf_writer *writer, rf_chain_frame_fn each,
-                 rf_chain_progress_fn progress, void *user, uint64_t *frames_out);
+RF_EXTERN int rf_chain_run(rf_chain *chain, rf_reader *reader, rf_writer *writer,
+                           rf_chain_frame_fn each, rf_chain_progress_fn progress, void *user,
+                           uint64_t *frames_out);
 
 /* ---- the list of stages, for `reflecta filters` and error messages ---- */
 typedef struct {
@@ -304,7 +308,7 @@ typedef struct {
 } rf_filter_info;
 
 /* Sets *out to the static table of stages and returns its length. */
-size_t rf_filter_list(const rf_filter_info **out);
+RF_EXTERN size_t rf_filter_list(const rf_filter_info **out);
 
 /* ---- jitter measurement (reflecta info, the bench) ---- */
 typedef struct rf_jitter rf_jitter;
@@ -319,10 +323,12 @@ typedef struct {
 
 /* Starts a measurement for takes with meta's joints; still_radius in metres
  * (0 gives 0.02). *out owns it (rf_jitter_free). Returns 0 or RF_ENOMEM. */
-int rf_jitter_create(rf_jitter **out, const rf_take_meta *meta, float still_radius);
-void rf_jitter_free(rf_jitter *j);
+RF_EXTERN int rf_jitter_create(rf_jitter **out, const rf_take_meta *meta, float still_radius);
+RF_EXTERN void rf_jitter_free(rf_jitter *j);
 /* Adds a body frame (other frames are ignored). Constant time and memory. */
-void rf_jitter_add(rf_jitter *j, const rf_frame *frame);
-void rf_jitter_result_get(const rf_jitter *j, rf_jitter_result *out);
+RF_EXTERN void rf_jitter_add(rf_jitter *j, const rf_frame *frame);
+RF_EXTERN void rf_jitter_result_get(const rf_jitter *j, rf_jitter_result *out);
+
+RF_END_DECL
 
 #endif

@@ -18,7 +18,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "reflecta/common.h"
 #include "reflecta/take.h"
+
+RF_BEGIN_DECL
 
 typedef enum {
     RF_FMT_UNKNOWN = 0,
@@ -36,12 +39,12 @@ typedef enum {
 } rf_format;
 
 /* Short name of a format ("mocap", "mocap-legacy", "ntu", "csv", ...). */
-const char *rf_format_name(rf_format fmt);
+RF_EXTERN const char *rf_format_name(rf_format fmt);
 /* Format from a file name's extension; RF_FMT_UNKNOWN if none matches. For
  * ".mocap" this gives RF_FMT_MOCAP; readers detect legacy files by content. */
-rf_format rf_format_from_path(const char *path);
+RF_EXTERN rf_format rf_format_from_path(const char *path);
 /* Format of an existing file from its first bytes and its name. */
-int rf_format_detect(rf_format *out, const char *path);
+RF_EXTERN int rf_format_detect(rf_format *out, const char *path);
 
 /* ---- reading ---- */
 typedef struct rf_reader rf_reader;
@@ -60,10 +63,10 @@ typedef struct {
  * success *out owns the open file (free with rf_reader_free) and the take's
  * metadata is available at once through rf_reader_meta.
  */
-int rf_reader_open(rf_reader **out, const char *path, rf_format fmt);
+RF_EXTERN int rf_reader_open(rf_reader **out, const char *path, rf_format fmt);
 /* The take metadata; valid while the reader lives. */
-const rf_take_meta *rf_reader_meta(const rf_reader *reader);
-rf_format rf_reader_format(const rf_reader *reader);
+RF_EXTERN const rf_take_meta *rf_reader_meta(const rf_reader *reader);
+RF_EXTERN rf_format rf_reader_format(const rf_reader *reader);
 /*
  * Reads the next frame into frame, which must have been initialized with
  * rf_frame_init for rf_reader_meta(reader)->joint_count joints. Returns 1
@@ -71,12 +74,12 @@ rf_format rf_reader_format(const rf_reader *reader);
  * rf_error_last, naming file and position). A torn tail (the file ends
  * inside a frame) ends the stream with 0 and sets stats.torn_tail.
  */
-int rf_reader_next(rf_reader *reader, rf_frame *frame);
-void rf_reader_stats_get(const rf_reader *reader, rf_reader_stats *out);
-void rf_reader_free(rf_reader *reader);
+RF_EXTERN int rf_reader_next(rf_reader *reader, rf_frame *frame);
+RF_EXTERN void rf_reader_stats_get(const rf_reader *reader, rf_reader_stats *out);
+RF_EXTERN void rf_reader_free(rf_reader *reader);
 
 /* Reads a whole file into take (initialized here). */
-int rf_take_read_file(rf_take *take, const char *path, rf_format fmt);
+RF_EXTERN int rf_take_read_file(rf_take *take, const char *path, rf_format fmt);
 
 /* ---- writing ---- */
 typedef struct rf_writer rf_writer;
@@ -110,21 +113,23 @@ typedef struct {
 } rf_write_options;
 
 /* Defaults: no flags, body -1, kinect CSV, everything else unset. */
-void rf_write_options_init(rf_write_options *opt);
+RF_EXTERN void rf_write_options_init(rf_write_options *opt);
 
 /*
  * Opens path for writing a take with the given metadata; fmt
  * RF_FMT_UNKNOWN takes the format from the extension. opt may be NULL.
  */
-int rf_writer_open(rf_writer **out, const char *path, rf_format fmt, const rf_take_meta *meta,
-                   const rf_write_options *opt);
+RF_EXTERN int rf_writer_open(rf_writer **out, const char *path, rf_format fmt,
+                             const rf_take_meta *meta, const rf_write_options *opt);
 /* Appends one frame (time-ordered). */
-int rf_writer_write(rf_writer *writer, const rf_frame *frame);
+RF_EXTERN int rf_writer_write(rf_writer *writer, const rf_frame *frame);
 /* Finishes the file (rename into place) and frees writer, even on failure. */
-int rf_writer_close(rf_writer *writer);
+RF_EXTERN int rf_writer_close(rf_writer *writer);
 /* Drops the output (removes the temporary file) and frees writer. */
-void rf_writer_abort(rf_writer *writer);
+RF_EXTERN void rf_writer_abort(rf_writer *writer);
 /* Bytes written so far (the write position, flushed or not). */
-uint64_t rf_writer_bytes(const rf_writer *writer);
+RF_EXTERN uint64_t rf_writer_bytes(const rf_writer *writer);
+
+RF_END_DECL
 
 #endif

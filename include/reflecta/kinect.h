@@ -6,6 +6,10 @@
 #ifndef REFLECTA_KINECT_H
 #define REFLECTA_KINECT_H
 
+#include "reflecta/common.h"
+
+RF_BEGIN_DECL
+
 typedef enum {
     RF_KJ_SPINE_BASE = 0,
     RF_KJ_SPINE_MID = 1,
@@ -57,20 +61,22 @@ typedef enum {
 } rf_kinect_face_unit;
 
 /* JointType name ("SpineBase", ...), NULL when out of range. */
-const char *rf_kinect_joint_name(int joint);
+RF_EXTERN const char *rf_kinect_joint_name(int joint);
 /* JointType by name (exact, case-sensitive), or -1. */
-int rf_kinect_joint_from_name(const char *name);
+RF_EXTERN int rf_kinect_joint_from_name(const char *name);
 /* Parent JointType, -1 for SpineBase (the root). */
-int rf_kinect_joint_parent(int joint);
+RF_EXTERN int rf_kinect_joint_parent(int joint);
 /* 1 for the leaves that carry no orientation (Head, Feet, HandTips, Thumbs). */
-int rf_kinect_joint_is_leaf(int joint);
+RF_EXTERN int rf_kinect_joint_is_leaf(int joint);
 /* FaceShapeAnimations name ("JawOpen", ...), NULL when out of range. */
-const char *rf_kinect_face_unit_name(int unit);
+RF_EXTERN const char *rf_kinect_face_unit_name(int unit);
 /* The same names as an array, in FaceShapeAnimations order. */
-extern const char *const rf_kinect_face_unit_names[RF_KF_COUNT];
+RF_EXTERN const char *const rf_kinect_face_unit_names[RF_KF_COUNT];
 /* TrackingState name ("NotTracked", "Inferred", "Tracked"), or NULL. */
-const char *rf_tracking_name(int state);
+RF_EXTERN const char *rf_tracking_name(int state);
 /* HandState name ("Unknown", "NotTracked", "Open", "Closed", "Lasso"), or NULL. */
-const char *rf_hand_state_name(int state);
+RF_EXTERN const char *rf_hand_state_name(int state);
+
+RF_END_DECL
 
 #endif

@@ -23,8 +23,11 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "reflecta/common.h"
 #include "reflecta/math.h"
 #include "reflecta/skeleton.h"
+
+RF_BEGIN_DECL
 
 typedef struct {
     rf_vec3 *positions; /* vertex_count, rest pose, metres */
@@ -53,8 +56,8 @@ typedef struct {
  * head_bone -1 and scale 1. kinect_rest (25 joints, export frame,
  * SpineBase at the origin, as rf_motion.rest) may be NULL.
  */
-void rf_mannequin_options_init(rf_mannequin_options *opt, const rf_rig *rig,
-                               const rf_vec3 *kinect_rest);
+RF_EXTERN void rf_mannequin_options_init(rf_mannequin_options *opt, const rf_rig *rig,
+                                         const rf_vec3 *kinect_rest);
 
 /*
  * Builds the mannequin of rig in its rest pose (rf_rig_rest_positions).
@@ -62,8 +65,9 @@ void rf_mannequin_options_init(rf_mannequin_options *opt, const rf_rig *rig,
  * Links shorter than 5 mm are left out. On success *out owns its arrays
  * (free with rf_mannequin_dispose). RF_EINVAL for an empty rig, RF_ENOMEM.
  */
-int rf_mannequin_build(rf_mannequin *out, const rf_rig *rig, const rf_mannequin_options *opt);
-void rf_mannequin_dispose(rf_mannequin *m);
+RF_EXTERN int rf_mannequin_build(rf_mannequin *out, const rf_rig *rig,
+                                 const rf_mannequin_options *opt);
+RF_EXTERN void rf_mannequin_dispose(rf_mannequin *m);
 
 typedef struct {
     rf_mannequin mesh;   /* the head; every vertex follows one bone */
@@ -83,8 +87,10 @@ typedef struct {
  * raises a bump at a place of its own. count <= 256. *out is freed with
  * rf_mannequin_face_dispose. RF_EINVAL, RF_ENOMEM.
  */
-int rf_mannequin_face_build(rf_mannequin_face *out, rf_vec3 centre, float radius, uint16_t bone,
-                            const char *const *names, size_t count);
-void rf_mannequin_face_dispose(rf_mannequin_face *face);
+RF_EXTERN int rf_mannequin_face_build(rf_mannequin_face *out, rf_vec3 centre, float radius,
+                                      uint16_t bone, const char *const *names, size_t count);
+RF_EXTERN void rf_mannequin_face_dispose(rf_mannequin_face *face);
+
+RF_END_DECL
 
 #endif

@@ -23,6 +23,10 @@
 
 #include <stddef.h>
 
+#include "reflecta/common.h"
+
+RF_BEGIN_DECL
+
 #define RF_PI   3.14159265358979323846
 #define RF_PI_F 3.14159265f
 
@@ -53,98 +57,100 @@ typedef enum {
 } rf_euler_order;
 
 /* ---- vec3 ---- */
-rf_vec3 rf_vec3_make(float x, float y, float z);
-rf_vec3 rf_vec3_add(rf_vec3 a, rf_vec3 b);
-rf_vec3 rf_vec3_sub(rf_vec3 a, rf_vec3 b);
-rf_vec3 rf_vec3_scale(rf_vec3 a, float s);
-float rf_vec3_dot(rf_vec3 a, rf_vec3 b);
-rf_vec3 rf_vec3_cross(rf_vec3 a, rf_vec3 b);
-float rf_vec3_length(rf_vec3 a);
-float rf_vec3_distance(rf_vec3 a, rf_vec3 b);
+RF_EXTERN rf_vec3 rf_vec3_make(float x, float y, float z);
+RF_EXTERN rf_vec3 rf_vec3_add(rf_vec3 a, rf_vec3 b);
+RF_EXTERN rf_vec3 rf_vec3_sub(rf_vec3 a, rf_vec3 b);
+RF_EXTERN rf_vec3 rf_vec3_scale(rf_vec3 a, float s);
+RF_EXTERN float rf_vec3_dot(rf_vec3 a, rf_vec3 b);
+RF_EXTERN rf_vec3 rf_vec3_cross(rf_vec3 a, rf_vec3 b);
+RF_EXTERN float rf_vec3_length(rf_vec3 a);
+RF_EXTERN float rf_vec3_distance(rf_vec3 a, rf_vec3 b);
 /* Unit vector; the zero vector stays zero (no NaN). */
-rf_vec3 rf_vec3_normalize(rf_vec3 a);
-rf_vec3 rf_vec3_lerp(rf_vec3 a, rf_vec3 b, float t);
+RF_EXTERN rf_vec3 rf_vec3_normalize(rf_vec3 a);
+RF_EXTERN rf_vec3 rf_vec3_lerp(rf_vec3 a, rf_vec3 b, float t);
 /* Mean of n vectors; zero for n == 0. */
-rf_vec3 rf_vec3_mean(const rf_vec3 *v, size_t n);
+RF_EXTERN rf_vec3 rf_vec3_mean(const rf_vec3 *v, size_t n);
 /* 1 when every component is finite. */
-int rf_vec3_is_finite(rf_vec3 a);
+RF_EXTERN int rf_vec3_is_finite(rf_vec3 a);
 
 /* ---- quaternions ---- */
-rf_quat rf_quat_identity(void);
-rf_quat rf_quat_make(float x, float y, float z, float w);
+RF_EXTERN rf_quat rf_quat_identity(void);
+RF_EXTERN rf_quat rf_quat_make(float x, float y, float z, float w);
 /* Hamilton product a*b (b applied first). */
-rf_quat rf_quat_mul(rf_quat a, rf_quat b);
-rf_quat rf_quat_conjugate(rf_quat q);
+RF_EXTERN rf_quat rf_quat_mul(rf_quat a, rf_quat b);
+RF_EXTERN rf_quat rf_quat_conjugate(rf_quat q);
 /* Inverse; the zero quaternion maps to identity. */
-rf_quat rf_quat_inverse(rf_quat q);
-float rf_quat_dot(rf_quat a, rf_quat b);
-float rf_quat_length(rf_quat q);
+RF_EXTERN rf_quat rf_quat_inverse(rf_quat q);
+RF_EXTERN float rf_quat_dot(rf_quat a, rf_quat b);
+RF_EXTERN float rf_quat_length(rf_quat q);
 /* Unit quaternion; zero length (or non-finite) gives identity. */
-rf_quat rf_quat_normalize(rf_quat q);
-rf_quat rf_quat_negate(rf_quat q);
+RF_EXTERN rf_quat rf_quat_normalize(rf_quat q);
+RF_EXTERN rf_quat rf_quat_negate(rf_quat q);
 /* q or -q, whichever lies in the hemisphere of ref (dot >= 0). */
-rf_quat rf_quat_align(rf_quat q, rf_quat ref);
+RF_EXTERN rf_quat rf_quat_align(rf_quat q, rf_quat ref);
 /* Rotation angle of a unit quaternion, in [0, pi]. */
-float rf_quat_angle(rf_quat q);
+RF_EXTERN float rf_quat_angle(rf_quat q);
 /* Angle of the rotation taking a to b, in [0, pi] (shortest arc). */
-float rf_quat_angle_between(rf_quat a, rf_quat b);
+RF_EXTERN float rf_quat_angle_between(rf_quat a, rf_quat b);
 /* Spherical interpolation on the shortest arc (the original's SlerpNeighborhood). */
-rf_quat rf_quat_slerp(rf_quat a, rf_quat b, float t);
+RF_EXTERN rf_quat rf_quat_slerp(rf_quat a, rf_quat b, float t);
 /* Normalized lerp on the shortest arc. */
-rf_quat rf_quat_nlerp(rf_quat a, rf_quat b, float t);
+RF_EXTERN rf_quat rf_quat_nlerp(rf_quat a, rf_quat b, float t);
 /* The rotation d with d * a = +-b (world-frame difference), shortest arc (w >= 0). */
-rf_quat rf_quat_between(rf_quat a, rf_quat b);
+RF_EXTERN rf_quat rf_quat_between(rf_quat a, rf_quat b);
 /* The shortest rotation taking direction from to direction to; antiparallel
  * vectors get a half turn about an axis perpendicular to from. Zero vectors
  * give identity. */
-rf_quat rf_quat_from_to(rf_vec3 from, rf_vec3 to);
-rf_quat rf_quat_from_axis_angle(rf_vec3 axis, float angle);
+RF_EXTERN rf_quat rf_quat_from_to(rf_vec3 from, rf_vec3 to);
+RF_EXTERN rf_quat rf_quat_from_axis_angle(rf_vec3 axis, float angle);
 /* Axis (unit) and angle in [0, pi]; identity gives axis +X, angle 0. */
-void rf_quat_to_axis_angle(rf_quat q, rf_vec3 *axis, float *angle);
-rf_vec3 rf_quat_rotate(rf_quat q, rf_vec3 v);
+RF_EXTERN void rf_quat_to_axis_angle(rf_quat q, rf_vec3 *axis, float *angle);
+RF_EXTERN rf_vec3 rf_quat_rotate(rf_quat q, rf_vec3 v);
 /* Sign-aligned normalized average of n quaternions: each is flipped to the
  * hemisphere of the running sum, then the sum is normalized. Identity for
  * n == 0. */
-rf_quat rf_quat_average(const rf_quat *q, size_t n);
-int rf_quat_is_finite(rf_quat q);
+RF_EXTERN rf_quat rf_quat_average(const rf_quat *q, size_t n);
+RF_EXTERN int rf_quat_is_finite(rf_quat q);
 /* Exponential and logarithm maps: log(q) is the rotation vector
  * (axis * angle) of a unit q; exp is its inverse. */
-rf_vec3 rf_quat_log(rf_quat q);
-rf_quat rf_quat_exp(rf_vec3 rotvec);
+RF_EXTERN rf_vec3 rf_quat_log(rf_quat q);
+RF_EXTERN rf_quat rf_quat_exp(rf_vec3 rotvec);
 
 /* ---- Euler angles (intrinsic, radians) ---- */
 /* Angles are given as (a1, a2, a3) in the order's application order, e.g.
  * for ZXY: a1 about Z, a2 about X, a3 about Y. */
-rf_quat rf_quat_from_euler(rf_euler_order order, rf_vec3 angles);
+RF_EXTERN rf_quat rf_quat_from_euler(rf_euler_order order, rf_vec3 angles);
 /* Inverse of rf_quat_from_euler. The middle angle lies in [-pi/2, pi/2];
  * at gimbal lock (middle angle at +-pi/2) the third angle is set to 0 and
  * the first carries the combined rotation (lock is detected when the cosine of
  * the middle angle is below 1e-6). First and third angles lie in [-pi, pi]. */
-rf_vec3 rf_quat_to_euler(rf_euler_order order, rf_quat q);
+RF_EXTERN rf_vec3 rf_quat_to_euler(rf_euler_order order, rf_quat q);
 /* Named convenience forms; angles as (about-first, second, third). */
-rf_quat rf_quat_from_euler_zxy(float z, float x, float y);
-rf_vec3 rf_quat_to_euler_zxy(rf_quat q);
+RF_EXTERN rf_quat rf_quat_from_euler_zxy(float z, float x, float y);
+RF_EXTERN rf_vec3 rf_quat_to_euler_zxy(rf_quat q);
 /* Parses "XYZ", "zxy", ... into an order; returns 0 or RF_EINVAL. */
-int rf_euler_order_parse(rf_euler_order *out, const char *name);
-const char *rf_euler_order_name(rf_euler_order order);
+RF_EXTERN int rf_euler_order_parse(rf_euler_order *out, const char *name);
+RF_EXTERN const char *rf_euler_order_name(rf_euler_order order);
 
 /* ---- matrices ---- */
-rf_mat3 rf_mat3_identity(void);
-rf_mat3 rf_mat3_mul(rf_mat3 a, rf_mat3 b);
-rf_vec3 rf_mat3_mul_vec3(rf_mat3 m, rf_vec3 v);
-rf_mat3 rf_mat3_transpose(rf_mat3 m);
-rf_mat3 rf_mat3_from_quat(rf_quat q);
+RF_EXTERN rf_mat3 rf_mat3_identity(void);
+RF_EXTERN rf_mat3 rf_mat3_mul(rf_mat3 a, rf_mat3 b);
+RF_EXTERN rf_vec3 rf_mat3_mul_vec3(rf_mat3 m, rf_vec3 v);
+RF_EXTERN rf_mat3 rf_mat3_transpose(rf_mat3 m);
+RF_EXTERN rf_mat3 rf_mat3_from_quat(rf_quat q);
 /* Rotation of m, assumed orthonormal; the result is normalized, but a skewed
  * matrix is not replaced by the closest rotation. */
-rf_quat rf_quat_from_mat3(rf_mat3 m);
-rf_mat4 rf_mat4_identity(void);
-rf_mat4 rf_mat4_mul(rf_mat4 a, rf_mat4 b);
+RF_EXTERN rf_quat rf_quat_from_mat3(rf_mat3 m);
+RF_EXTERN rf_mat4 rf_mat4_identity(void);
+RF_EXTERN rf_mat4 rf_mat4_mul(rf_mat4 a, rf_mat4 b);
 /* Translation * rotation * scale. */
-rf_mat4 rf_mat4_from_trs(rf_vec3 t, rf_quat r, rf_vec3 s);
-rf_vec3 rf_mat4_mul_point(rf_mat4 m, rf_vec3 p);
+RF_EXTERN rf_mat4 rf_mat4_from_trs(rf_vec3 t, rf_quat r, rf_vec3 s);
+RF_EXTERN rf_vec3 rf_mat4_mul_point(rf_mat4 m, rf_vec3 p);
 /* General inverse (Gauss-Jordan with pivoting) of an affine or TRS matrix;
  * a singular matrix (|det| below 1e-12 of its column lengths' product)
  * gives identity. */
-rf_mat4 rf_mat4_inverse(rf_mat4 m);
+RF_EXTERN rf_mat4 rf_mat4_inverse(rf_mat4 m);
+
+RF_END_DECL
 
 #endif

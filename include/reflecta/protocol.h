@@ -16,7 +16,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "reflecta/common.h"
 #include "reflecta/take.h"
+
+RF_BEGIN_DECL
 
 #define RF_PROTOCOL_VERSION 2
 /* Largest CommandMessage accepted, in bytes. */
@@ -108,15 +111,15 @@ typedef struct {
 } rf_image_header;
 
 /* Bytes a pixel of fmt, 0 for an unknown format. */
-size_t rf_pixel_size(int fmt);
+RF_EXTERN size_t rf_pixel_size(int fmt);
 /* Writes the 32-byte header (magic, header size, format, width, height,
  * seq, t_us; little-endian) into out. */
-void rf_image_header_pack(uint8_t out[RF_IMAGE_HEADER_SIZE], const rf_image_header *h);
+RF_EXTERN void rf_image_header_pack(uint8_t out[RF_IMAGE_HEADER_SIZE], const rf_image_header *h);
 /* Reads a header and checks it against the record length (header plus
  * width * height * pixel size bytes). 0 or RF_EPARSE. */
-int rf_image_header_unpack(rf_image_header *out, const uint8_t *data, size_t record_len);
+RF_EXTERN int rf_image_header_unpack(rf_image_header *out, const uint8_t *data, size_t record_len);
 
-void rf_message_init(rf_message *msg, rf_msg_kind kind);
+RF_EXTERN void rf_message_init(rf_message *msg, rf_msg_kind kind);
 
 /*
  * Encodes msg (and, for RF_MSG_FRAME, frame with meta's joint count) as a
@@ -126,8 +129,8 @@ void rf_message_init(rf_message *msg, rf_msg_kind kind);
  * caller frees *out. Returns 0, RF_ENOMEM, or RF_ERANGE over
  * RF_PROTOCOL_MAX_MESSAGE.
  */
-int rf_protocol_encode(uint8_t **out, size_t *len, size_t reserve, const rf_message *msg,
-                       const rf_frame *frame, const rf_take_meta *meta);
+RF_EXTERN int rf_protocol_encode(uint8_t **out, size_t *len, size_t reserve, const rf_message *msg,
+                                 const rf_frame *frame, const rf_take_meta *meta);
 
 /*
  * Like rf_protocol_encode, into the caller's buffer of cap bytes (no
@@ -135,8 +138,8 @@ int rf_protocol_encode(uint8_t **out, size_t *len, size_t reserve, const rf_mess
  * record's size in *len; RF_ERANGE with the size needed in *len when cap is
  * too small (nothing written, no error recorded); or the other codes.
  */
-int rf_protocol_encode_into(uint8_t *buf, size_t cap, size_t *len, const rf_message *msg,
-                            const rf_frame *frame, const rf_take_meta *meta);
+RF_EXTERN int rf_protocol_encode_into(uint8_t *buf, size_t cap, size_t *len, const rf_message *msg,
+                                      const rf_frame *frame, const rf_take_meta *meta);
 
 /*
  * Decodes one message (data without its length prefix). frame may be NULL;
@@ -144,13 +147,15 @@ int rf_protocol_encode_into(uint8_t *buf, size_t cap, size_t *len, const rf_mess
  * message, at most as many joints per body as it was initialized for.
  * Returns 0 or RF_EPARSE (detail in rf_error_last).
  */
-int rf_protocol_decode(rf_message *out, rf_frame *frame, const uint8_t *data, size_t len);
+RF_EXTERN int rf_protocol_decode(rf_message *out, rf_frame *frame, const uint8_t *data, size_t len);
 
 /* Little-endian 32-bit helpers for the framing. */
-void rf_le32_put(uint8_t *p, uint32_t v);
-uint32_t rf_le32_get(const uint8_t *p);
+RF_EXTERN void rf_le32_put(uint8_t *p, uint32_t v);
+RF_EXTERN uint32_t rf_le32_get(const uint8_t *p);
 
 /* CLOCK_MONOTONIC in nanoseconds. */
-int64_t rf_mono_ns(void);
+RF_EXTERN int64_t rf_mono_ns(void);
+
+RF_END_DECL
 
 #endif

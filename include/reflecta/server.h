@@ -29,6 +29,10 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "reflecta/common.h"
+
+RF_BEGIN_DECL
+
 typedef struct rf_server rf_server;
 
 typedef struct {
@@ -92,7 +96,7 @@ typedef struct {
 
 /* Defaults: the default address, queue 64, retry 2 s, log stderr, window
  * "auto", no voice (threshold 0.5 when turned on). */
-void rf_server_options_init(rf_server_options *opt);
+RF_EXTERN void rf_server_options_init(rf_server_options *opt);
 
 /*
  * Creates a server for the source spec (source.h; NULL: synthetic). A
@@ -102,29 +106,32 @@ void rf_server_options_init(rf_server_options *opt);
  * speech engine when voice or speak is on, and a window that cannot open
  * when window is "on". On success *out owns everything (rf_server_free).
  */
-int rf_server_create(rf_server **out, const char *source_spec, const rf_server_options *opt);
+RF_EXTERN int rf_server_create(rf_server **out, const char *source_spec,
+                               const rf_server_options *opt);
 
 /* Runs the loop until rf_server_stop, a stop condition of the options, or
  * a 'q' key. Returns 0, or a negative RF_E* code when a recording failed. */
-int rf_server_run(rf_server *s);
+RF_EXTERN int rf_server_run(rf_server *s);
 
 /* Asks the loop to stop; async-signal-safe (a signal handler may call it). */
-void rf_server_stop(rf_server *s);
+RF_EXTERN void rf_server_stop(rf_server *s);
 
 /* Recording control (also reached through keys and client controls).
  * path NULL: the --record path, else a timestamped name in record_dir. */
-int rf_server_record_start(rf_server *s, const char *path);
-int rf_server_record_stop(rf_server *s);
+RF_EXTERN int rf_server_record_start(rf_server *s, const char *path);
+RF_EXTERN int rf_server_record_stop(rf_server *s);
 /* Stops the running recording and deletes its file and marks (a take
  * spoiled). Clients see Stopped with Text "cancelled". RF_EINVAL when not
  * recording. */
-int rf_server_record_cancel(rf_server *s);
+RF_EXTERN int rf_server_record_cancel(rf_server *s);
 /* Adds a mark (label may be NULL) to the running recording's .marks file. */
-int rf_server_mark(rf_server *s, const char *label);
+RF_EXTERN int rf_server_mark(rf_server *s, const char *label);
 
 /* The address clients connect to ("unix:/run/user/0/reflecta.sock"). */
-const char *rf_server_address(const rf_server *s);
-void rf_server_stats_get(const rf_server *s, rf_server_stats *out);
-void rf_server_free(rf_server *s);
+RF_EXTERN const char *rf_server_address(const rf_server *s);
+RF_EXTERN void rf_server_stats_get(const rf_server *s, rf_server_stats *out);
+RF_EXTERN void rf_server_free(rf_server *s);
+
+RF_END_DECL
 
 #endif

@@ -34,8 +34,11 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "reflecta/common.h"
 #include "reflecta/math.h"
 #include "reflecta/take.h"
+
+RF_BEGIN_DECL
 
 /* Fingers, for rf_rig_bone.finger (0 is "not a finger"). */
 enum {
@@ -100,27 +103,28 @@ typedef struct {
  * Mixamo's leaf bones HeadTop_End, *4 and *Toe_End are the End Sites).
  * Returns 0, or RF_EINVAL for another name.
  */
-int rf_rig_init(rf_rig *rig, const char *name);
+RF_EXTERN int rf_rig_init(rf_rig *rig, const char *name);
 /* 1 when name is one of the built-in rig names. */
-int rf_rig_is_builtin(const char *name);
+RF_EXTERN int rf_rig_is_builtin(const char *name);
 /* Index of a bone by name, or -1. */
-int rf_rig_find(const rf_rig *rig, const char *name);
+RF_EXTERN int rf_rig_find(const rf_rig *rig, const char *name);
 /* Index of the (non End Site) bone whose origin is input joint `joint`, or -1. */
-int rf_rig_bone_for_joint(const rf_rig *rig, int joint);
+RF_EXTERN int rf_rig_bone_for_joint(const rf_rig *rig, int joint);
 /* Sets pose to the rest pose: root at the origin, all rotations identity. */
-void rf_pose_rest(rf_pose *pose);
+RF_EXTERN void rf_pose_rest(rf_pose *pose);
 /* World positions (and rotations, if world_rot is not NULL) of pose;
  * arrays of rig->count entries. */
-void rf_rig_fk(const rf_rig *rig, const rf_pose *pose, rf_vec3 *world_pos, rf_quat *world_rot);
+RF_EXTERN void rf_rig_fk(const rf_rig *rig, const rf_pose *pose, rf_vec3 *world_pos,
+                         rf_quat *world_rot);
 /* Rest-pose (T-pose) world positions of rig's bones, root at the origin. */
-void rf_rig_rest_positions(const rf_rig *rig, rf_vec3 *world_pos);
+RF_EXTERN void rf_rig_rest_positions(const rf_rig *rig, rf_vec3 *world_pos);
 
 /*
  * Rest positions of the 25 Kinect joints of the default performer, export
  * frame, SpineBase at the origin: the T-pose that rf_rig_init's rigs are
  * built on.
  */
-void rf_rig_template_joints(rf_vec3 rest[RF_KJ_COUNT]);
+RF_EXTERN void rf_rig_template_joints(rf_vec3 rest[RF_KJ_COUNT]);
 /*
  * Refits a built-in rig's rest offsets to a performer: rest holds the 25
  * Kinect joints in the export frame (SpineBase at the origin, T-pose), and
@@ -128,7 +132,7 @@ void rf_rig_template_joints(rf_vec3 rest[RF_KJ_COUNT]);
  * origins, End Sites) relative to the default performer. Bones at a joint
  * land exactly on it. RF_EINVAL for a custom rig.
  */
-int rf_rig_fit(rf_rig *rig, const rf_vec3 rest[RF_KJ_COUNT], float scale);
+RF_EXTERN int rf_rig_fit(rf_rig *rig, const rf_vec3 rest[RF_KJ_COUNT], float scale);
 /*
  * A custom rig from a take's own hierarchy (joint_set RF_JOINTS_CUSTOM, as
  * read from BVH): one bone per joint in parent-first order, rest offsets
@@ -136,14 +140,16 @@ int rf_rig_fit(rf_rig *rig, const rf_vec3 rest[RF_KJ_COUNT], float scale);
  * single child (none for a leaf or a branch). Leaves get an End Site.
  * RF_EINVAL when the hierarchy does not fit RF_MAX_JOINTS with End Sites.
  */
-int rf_rig_from_meta(rf_rig *rig, const rf_take_meta *meta);
+RF_EXTERN int rf_rig_from_meta(rf_rig *rig, const rf_take_meta *meta);
 
 /* Unity HumanBodyBones name of index 0..54 (54 UpperChest), or NULL. */
-const char *rf_mecanim_bone_name(int index);
+RF_EXTERN const char *rf_mecanim_bone_name(int index);
 /* HumanBodyBones index of a name, or -1. */
-int rf_mecanim_bone_index(const char *name);
+RF_EXTERN int rf_mecanim_bone_index(const char *name);
 /* Kinect joint that mirrors joint (ShoulderLeft <-> ShoulderRight ...);
  * centre joints map to themselves; -1 when out of range. */
-int rf_kinect_joint_mirror(int joint);
+RF_EXTERN int rf_kinect_joint_mirror(int joint);
+
+RF_END_DECL
 
 #endif

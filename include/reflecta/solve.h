@@ -58,8 +58,11 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "reflecta/common.h"
 #include "reflecta/skeleton.h"
 #include "reflecta/take.h"
+
+RF_BEGIN_DECL
 
 /* ---- calibration (the reflecta-2015 path) ---- */
 
@@ -69,10 +72,10 @@ typedef struct {
 } rf_calibration;
 
 /* Every joint the identity. */
-void rf_calibration_identity(rf_calibration *cal);
+RF_EXTERN void rf_calibration_identity(rf_calibration *cal);
 /* A named preset: "reflecta-2015" (REFERENCE 1.3: ShoulderLeft Up -180,
  * ...). Returns 0 or RF_EINVAL for an unknown name. */
-int rf_calibration_preset(rf_calibration *out, const char *name);
+RF_EXTERN int rf_calibration_preset(rf_calibration *out, const char *name);
 /*
  * Calibration text, one joint a line, '#' to the end of a line a comment:
  *
@@ -85,12 +88,13 @@ int rf_calibration_preset(rf_calibration *out, const char *name);
  * normalized (a zero one is an error). name is used in error messages,
  * which give line:column. On failure *out is untouched.
  */
-int rf_calibration_parse(rf_calibration *out, const char *text, size_t len, const char *name);
-int rf_calibration_read_file(rf_calibration *out, const char *path);
+RF_EXTERN int rf_calibration_parse(rf_calibration *out, const char *text, size_t len,
+                                   const char *name);
+RF_EXTERN int rf_calibration_read_file(rf_calibration *out, const char *path);
 /* Writes cal in the format above, every joint as a quaternion (%.9g). */
-int rf_calibration_write(FILE *fp, const rf_calibration *cal);
+RF_EXTERN int rf_calibration_write(FILE *fp, const rf_calibration *cal);
 /* A preset name, or else a file path. */
-int rf_calibration_load(rf_calibration *out, const char *preset_or_path);
+RF_EXTERN int rf_calibration_load(rf_calibration *out, const char *preset_or_path);
 
 /* ---- solving ---- */
 
@@ -111,13 +115,13 @@ typedef struct {
 
 /* Defaults: not mirrored, orientations used, no calibration, rest pose
  * estimated. */
-void rf_solve_options_init(rf_solve_options *opt);
+RF_EXTERN void rf_solve_options_init(rf_solve_options *opt);
 
 /* Kinect camera space to the export frame (skeleton.h), for positions and
  * absolute orientations. Mirroring also moves a joint to its mirror index
  * (rf_kinect_joint_mirror), which these do not do. */
-rf_vec3 rf_solve_map_position(rf_vec3 camera, int mirror);
-rf_quat rf_solve_map_rotation(rf_quat camera, int mirror);
+RF_EXTERN rf_vec3 rf_solve_map_position(rf_vec3 camera, int mirror);
+RF_EXTERN rf_quat rf_solve_map_rotation(rf_quat camera, int mirror);
 
 /* A solved body: the rig refitted to the performer and one pose a sample. */
 typedef struct {
@@ -142,7 +146,7 @@ typedef struct {
  * first 64 ids are told apart). Writes at most max ids and returns how many
  * there are.
  */
-size_t rf_take_body_ids(const rf_take *take, uint64_t *ids, size_t max);
+RF_EXTERN size_t rf_take_body_ids(const rf_take *take, uint64_t *ids, size_t max);
 
 /*
  * Estimates the performer's rest joints (export frame, SpineBase at the
@@ -150,8 +154,8 @@ size_t rf_take_body_ids(const rf_take *take, uint64_t *ids, size_t max);
  * and shapes described above. RF_EINVAL for a custom take, RF_ENOTFOUND if
  * the body never appears.
  */
-int rf_solve_rest(rf_vec3 rest[RF_KJ_COUNT], float *scale, const rf_take *take, uint64_t body_id,
-                  int mirror);
+RF_EXTERN int rf_solve_rest(rf_vec3 rest[RF_KJ_COUNT], float *scale, const rf_take *take,
+                            uint64_t body_id, int mirror);
 
 /*
  * Solves body body_id of take onto rig rig_name ("kinect", "mecanim",
@@ -161,11 +165,11 @@ int rf_solve_rest(rf_vec3 rest[RF_KJ_COUNT], float *scale, const rf_take *take, 
  * calibration without orientations in the take), RF_ENOTFOUND (no such
  * body), RF_ENOMEM.
  */
-int rf_solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const char *rig_name,
-                  const rf_solve_options *opt);
-void rf_motion_dispose(rf_motion *m);
+RF_EXTERN int rf_solve_body(rf_motion *out, const rf_take *take, uint64_t body_id,
+                            const char *rig_name, const rf_solve_options *opt);
+RF_EXTERN void rf_motion_dispose(rf_motion *m);
 /* The pose of sample i. */
-void rf_motion_pose(const rf_motion *m, size_t i, rf_pose *out);
+RF_EXTERN void rf_motion_pose(const rf_motion *m, size_t i, rf_pose *out);
 /*
  * The pose at time t_us: root lerped, rotations slerped between the two
  * samples around t_us, held before the first and after the last. Bones
@@ -173,6 +177,8 @@ void rf_motion_pose(const rf_motion *m, size_t i, rf_pose *out);
  * where the samples are more than gap_us apart (dropped frames) or t_us
  * lies outside the samples.
  */
-void rf_motion_sample(const rf_motion *m, int64_t t_us, int64_t gap_us, rf_pose *out);
+RF_EXTERN void rf_motion_sample(const rf_motion *m, int64_t t_us, int64_t gap_us, rf_pose *out);
+
+RF_END_DECL
 
 #endif

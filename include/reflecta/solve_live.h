@@ -26,9 +26,12 @@
 
 #include <stdint.h>
 
+#include "reflecta/common.h"
 #include "reflecta/skeleton.h"
 #include "reflecta/solve.h"
 #include "reflecta/take.h"
+
+RF_BEGIN_DECL
 
 typedef struct rf_live_solver rf_live_solver;
 
@@ -38,8 +41,8 @@ typedef struct rf_live_solver rf_live_solver;
  * opt->rest is ignored, the solver estimates its own). RF_EINVAL for a
  * custom take or an unknown rig, RF_ENOMEM.
  */
-int rf_live_solver_create(rf_live_solver **out, const rf_take_meta *meta, const char *rig_name,
-                          const rf_solve_options *opt);
+RF_EXTERN int rf_live_solver_create(rf_live_solver **out, const rf_take_meta *meta,
+                                    const char *rig_name, const rf_solve_options *opt);
 
 /*
  * Feeds one frame and solves body body_id in it (or, with body_id 0, the
@@ -47,20 +50,22 @@ int rf_live_solver_create(rf_live_solver **out, const rf_take_meta *meta, const 
  * rf_live_solver_rig's rig and the return is 1; 0 when the frame carries no
  * such body (pose untouched); a negative RF_E* code on failure.
  */
-int rf_live_solver_update(rf_live_solver *ls, const rf_frame *frame, uint64_t body_id,
-                          rf_pose *pose);
+RF_EXTERN int rf_live_solver_update(rf_live_solver *ls, const rf_frame *frame, uint64_t body_id,
+                                    rf_pose *pose);
 
 /* The rig refitted to the current rest pose (valid after an update
  * returned 1), and the performer's scale against the default performer. */
-const rf_rig *rf_live_solver_rig(const rf_live_solver *ls);
-float rf_live_solver_scale(const rf_live_solver *ls);
+RF_EXTERN const rf_rig *rf_live_solver_rig(const rf_live_solver *ls);
+RF_EXTERN float rf_live_solver_scale(const rf_live_solver *ls);
 /* The rest joints in use (export frame, SpineBase at the origin). */
-const rf_vec3 *rf_live_solver_rest(const rf_live_solver *ls);
+RF_EXTERN const rf_vec3 *rf_live_solver_rest(const rf_live_solver *ls);
 /* The tracking id being solved, 0 before the first body. */
-uint64_t rf_live_solver_body(const rf_live_solver *ls);
+RF_EXTERN uint64_t rf_live_solver_body(const rf_live_solver *ls);
 
 /* Forgets everything (the next frame starts a new performer). */
-void rf_live_solver_reset(rf_live_solver *ls);
-void rf_live_solver_free(rf_live_solver *ls);
+RF_EXTERN void rf_live_solver_reset(rf_live_solver *ls);
+RF_EXTERN void rf_live_solver_free(rf_live_solver *ls);
+
+RF_END_DECL
 
 #endif

@@ -22,7 +22,10 @@
 
 #include <stdint.h>
 
+#include "reflecta/common.h"
 #include "reflecta/take.h"
+
+RF_BEGIN_DECL
 
 typedef struct rf_source rf_source;
 
@@ -46,33 +49,35 @@ typedef struct {
  * on failure (a bad spec, an unreadable file, a port in use) *out is
  * untouched and the error detail names the problem.
  */
-int rf_source_open(rf_source **out, const char *spec);
+RF_EXTERN int rf_source_open(rf_source **out, const char *spec);
 
 /* Wraps a module's impl (taken over, freed with ops->free) with meta. */
-int rf_source_create(rf_source **out, const rf_source_ops *ops, void *impl,
-                     const rf_take_meta *meta, const char *spec);
+RF_EXTERN int rf_source_create(rf_source **out, const rf_source_ops *ops, void *impl,
+                               const rf_take_meta *meta, const char *spec);
 
 /* The stream's metadata (joint set, face channels, nominal fps). */
-const rf_take_meta *rf_source_meta(const rf_source *src);
+RF_EXTERN const rf_take_meta *rf_source_meta(const rf_source *src);
 /* The spec the source was opened with. */
-const char *rf_source_spec(const rf_source *src);
-const char *rf_source_name(const rf_source *src);
-int rf_source_fd(const rf_source *src);
-int64_t rf_source_due_ns(const rf_source *src);
+RF_EXTERN const char *rf_source_spec(const rf_source *src);
+RF_EXTERN const char *rf_source_name(const rf_source *src);
+RF_EXTERN int rf_source_fd(const rf_source *src);
+RF_EXTERN int64_t rf_source_due_ns(const rf_source *src);
 /* Fills frame (initialized for rf_source_meta(src)->joint_count joints);
  * see rf_source_ops.poll for the return values. */
-int rf_source_poll(rf_source *src, rf_frame *frame, int64_t now_ns);
-void rf_source_counts(const rf_source *src, uint64_t *accepted, uint64_t *rejected);
-void rf_source_free(rf_source *src);
+RF_EXTERN int rf_source_poll(rf_source *src, rf_frame *frame, int64_t now_ns);
+RF_EXTERN void rf_source_counts(const rf_source *src, uint64_t *accepted, uint64_t *rejected);
+RF_EXTERN void rf_source_free(rf_source *src);
 
 /* The network modules (source_osc.c); spec is what follows the prefix. */
-int rf_source_open_kinect_osc(rf_source **out, const char *spec);
-int rf_source_open_vmc(rf_source **out, const char *spec);
+RF_EXTERN int rf_source_open_kinect_osc(rf_source **out, const char *spec);
+RF_EXTERN int rf_source_open_vmc(rf_source **out, const char *spec);
 
 /* Joint set of a vmc: source: "Root" then Unity's 55 HumanBodyBones. */
-void rf_source_vmc_meta(rf_take_meta *meta);
+RF_EXTERN void rf_source_vmc_meta(rf_take_meta *meta);
 
 /* Parses "[HOST:]PORT" (HOST defaults to 127.0.0.1). 0 or RF_EINVAL. */
-int rf_source_parse_host_port(const char *spec, char *host, size_t host_size, int *port);
+RF_EXTERN int rf_source_parse_host_port(const char *spec, char *host, size_t host_size, int *port);
+
+RF_END_DECL
 
 #endif

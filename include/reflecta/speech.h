@@ -18,6 +18,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "reflecta/common.h"
+
+RF_BEGIN_DECL
+
 /* The 22 SAPI viseme ids (SPVISEMES), with the phones each stands for. */
 typedef enum {
     RF_VISEME_SILENCE = 0,
@@ -72,39 +76,39 @@ typedef struct rf_speech rf_speech;
 
 /* Defaults: en-us+m3 at 130 words a minute (what voice.h recognises best,
  * see REFERENCE 4), pitch 50, silent. */
-void rf_speech_options_init(rf_speech_options *opt);
+RF_EXTERN void rf_speech_options_init(rf_speech_options *opt);
 
 /*
  * Starts (or shares) the espeak-ng engine and checks the voice. Fails with
  * RF_ENOTFOUND for an unknown voice, RF_EIO when espeak-ng finds no data.
  * On success *out is freed with rf_speech_free.
  */
-int rf_speech_create(rf_speech **out, const rf_speech_options *opt);
+RF_EXTERN int rf_speech_create(rf_speech **out, const rf_speech_options *opt);
 
 /*
  * Synthesises UTF-8 text (plain, not SSML). On success *out owns the audio
  * and the visemes (rf_speech_result_dispose); on failure it is untouched.
  * The viseme times never decrease and start at 0.
  */
-int rf_speech_synth(rf_speech *s, const char *text, rf_speech_result *out);
+RF_EXTERN int rf_speech_synth(rf_speech *s, const char *text, rf_speech_result *out);
 
 /* rf_speech_synth, then rf_speech_play when the options say play (the
  * switch for spoken confirmations). Blocks while playing. */
-int rf_speech_say(rf_speech *s, const char *text, rf_speech_result *out);
+RF_EXTERN int rf_speech_say(rf_speech *s, const char *text, rf_speech_result *out);
 
-void rf_speech_result_dispose(rf_speech_result *r);
+RF_EXTERN void rf_speech_result_dispose(rf_speech_result *r);
 
 /* Writes the audio as a 16-bit mono WAV file. */
-int rf_speech_write_wav(const rf_speech_result *r, const char *path);
+RF_EXTERN int rf_speech_write_wav(const rf_speech_result *r, const char *path);
 
 /* 1 when this build can play audio (ALSA). */
-int rf_speech_audio_available(void);
+RF_EXTERN int rf_speech_audio_available(void);
 
 /* Plays the audio on an ALSA device (NULL: "default"), blocking.
  * RF_EUNSUP without ALSA, RF_EIO when the device fails. */
-int rf_speech_play(const rf_speech_result *r, const char *device);
+RF_EXTERN int rf_speech_play(const rf_speech_result *r, const char *device);
 
-void rf_speech_free(rf_speech *s);
+RF_EXTERN void rf_speech_free(rf_speech *s);
 
 /*
  * The visemes of one espeak-ng (en-us) phoneme mnemonic: writes one or two
@@ -112,9 +116,11 @@ void rf_speech_free(rf_speech *s);
  * vowel then l) and returns how many, 0 for a mnemonic that is not a
  * sound of its own (a stress or length mark) or that the table lacks.
  */
-int rf_speech_phoneme_visemes(const char *mnemonic, int out[2]);
+RF_EXTERN int rf_speech_phoneme_visemes(const char *mnemonic, int out[2]);
 
 /* "P_B_M" for 21, "SILENCE" for 0; "?" outside 0..21. */
-const char *rf_viseme_name(int id);
+RF_EXTERN const char *rf_viseme_name(int id);
+
+RF_END_DECL
 
 #endif

@@ -9,7 +9,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "reflecta/common.h"
 #include "reflecta/take.h"
+
+RF_BEGIN_DECL
 
 #define RF_STATS_MAX_GAPS 256
 #define RF_STATS_MAX_IDS  64
@@ -42,12 +45,14 @@ typedef struct {
 } rf_stats;
 
 /* Starts statistics for a take with this metadata. */
-void rf_stats_init(rf_stats *st, const rf_take_meta *meta);
+RF_EXTERN void rf_stats_init(rf_stats *st, const rf_take_meta *meta);
 /* Adds one frame (time-ordered). */
-void rf_stats_add(rf_stats *st, const rf_frame *frame);
+RF_EXTERN void rf_stats_add(rf_stats *st, const rf_frame *frame);
 /* Duration in seconds between the first and last frame. */
-double rf_stats_duration_s(const rf_stats *st);
+RF_EXTERN double rf_stats_duration_s(const rf_stats *st);
 /* Effective body frame rate (body frames over the body time span), 0 if < 2. */
-double rf_stats_fps(const rf_stats *st);
+RF_EXTERN double rf_stats_fps(const rf_stats *st);
+
+RF_END_DECL
 
 #endif

@@ -15,8 +15,11 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "reflecta/common.h"
 #include "reflecta/math.h"
 #include "reflecta/kinect.h"
+
+RF_BEGIN_DECL
 
 #define RF_MAX_BODIES        6
 #define RF_MAX_JOINTS        128
@@ -122,33 +125,33 @@ typedef struct {
 } rf_take_meta;
 
 /* Fills meta for a Kinect v2 take (25 joints, names and hierarchy), no face. */
-void rf_take_meta_init_kinect(rf_take_meta *meta);
+RF_EXTERN void rf_take_meta_init_kinect(rf_take_meta *meta);
 /* Adds the Kinect 17-unit or ARKit 52-shape face channel set to meta. */
-void rf_take_meta_set_face(rf_take_meta *meta, rf_face_set set);
+RF_EXTERN void rf_take_meta_set_face(rf_take_meta *meta, rf_face_set set);
 /* Checks meta for consistency (counts, parents order). 0 or RF_EINVAL. */
-int rf_take_meta_validate(const rf_take_meta *meta);
+RF_EXTERN int rf_take_meta_validate(const rf_take_meta *meta);
 /* Fills order[0..joint_count) with joint indices, every parent before its
  * children (stable otherwise). Returns joint_count, or 0 on a cycle. */
-size_t rf_take_meta_order(const rf_take_meta *meta, int *order);
+RF_EXTERN size_t rf_take_meta_order(const rf_take_meta *meta, int *order);
 /* Index of a joint by name, or -1. */
-int rf_take_meta_joint_index(const rf_take_meta *meta, const char *name);
+RF_EXTERN int rf_take_meta_joint_index(const rf_take_meta *meta, const char *name);
 
 /*
  * Prepares frame for joint_count joints per body (allocates the joint
  * pool once; no allocation per frame afterwards). Returns 0 or RF_ENOMEM.
  * The frame is cleared: no bodies, no face.
  */
-int rf_frame_init(rf_frame *frame, size_t joint_count);
-void rf_frame_dispose(rf_frame *frame);
+RF_EXTERN int rf_frame_init(rf_frame *frame, size_t joint_count);
+RF_EXTERN void rf_frame_dispose(rf_frame *frame);
 /* Empties frame (keeps the pool): t=0, no flags, no bodies. */
-void rf_frame_clear(rf_frame *frame);
+RF_EXTERN void rf_frame_clear(rf_frame *frame);
 /* Appends a body with every joint NotTracked, no orientation. Returns it or
  * NULL when RF_MAX_BODIES are there already. */
-rf_body *rf_frame_add_body(rf_frame *frame, uint64_t id);
+RF_EXTERN rf_body *rf_frame_add_body(rf_frame *frame, uint64_t id);
 /* Deep copy of src into dst; both initialized with the same joint count. */
-void rf_frame_copy(rf_frame *dst, const rf_frame *src);
+RF_EXTERN void rf_frame_copy(rf_frame *dst, const rf_frame *src);
 /* Index of the first body whose state is not NotTracked, or -1. */
-int rf_frame_first_tracked_body(const rf_frame *frame);
+RF_EXTERN int rf_frame_first_tracked_body(const rf_frame *frame);
 
 /*
  * Checks a frame for bad numbers: non-finite positions or weights, zero or
@@ -157,7 +160,7 @@ int rf_frame_first_tracked_body(const rf_frame *frame);
  * RF_JOINT_HAS_ROT; a non-finite position makes the joint NotTracked at the
  * origin; a non-finite weight becomes 0) and returns the number of repairs.
  */
-size_t rf_frame_sanitize(rf_frame *frame, const rf_take_meta *meta);
+RF_EXTERN size_t rf_frame_sanitize(rf_frame *frame, const rf_take_meta *meta);
 
 /* A whole take in memory. */
 typedef struct {
@@ -168,9 +171,11 @@ typedef struct {
 } rf_take;
 
 /* Initializes an empty take with meta copied. */
-int rf_take_init(rf_take *take, const rf_take_meta *meta);
+RF_EXTERN int rf_take_init(rf_take *take, const rf_take_meta *meta);
 /* Appends a deep copy of frame. 0 or RF_ENOMEM. */
-int rf_take_append(rf_take *take, const rf_frame *frame);
-void rf_take_dispose(rf_take *take);
+RF_EXTERN int rf_take_append(rf_take *take, const rf_frame *frame);
+RF_EXTERN void rf_take_dispose(rf_take *take);
+
+RF_END_DECL
 
 #endif

@@ -19,6 +19,10 @@
 #include <stddef.h>
 #include <sys/uio.h>
 
+#include "reflecta/common.h"
+
+RF_BEGIN_DECL
+
 typedef enum { RF_ADDR_UNIX = 0, RF_ADDR_FIFO = 1, RF_ADDR_TCP = 2 } rf_addr_kind;
 
 typedef struct {
@@ -29,15 +33,15 @@ typedef struct {
 } rf_addr;
 
 /* The default address (unix:...) into buf. Returns buf. */
-char *rf_addr_default(char *buf, size_t size);
+RF_EXTERN char *rf_addr_default(char *buf, size_t size);
 /* Parses an address; NULL or "" gives the default. 0 or RF_EINVAL (detail
  * names the problem). */
-int rf_addr_parse(rf_addr *out, const char *spec);
+RF_EXTERN int rf_addr_parse(rf_addr *out, const char *spec);
 /* The address as text ("tcp:127.0.0.1:7000"). Returns buf. */
-char *rf_addr_format(const rf_addr *addr, char *buf, size_t size);
+RF_EXTERN char *rf_addr_format(const rf_addr *addr, char *buf, size_t size);
 /* 1 when a tcp address is a loopback one (127/8, ::1, localhost); 1 for
  * unix and fifo. */
-int rf_addr_is_local(const rf_addr *addr);
+RF_EXTERN int rf_addr_is_local(const rf_addr *addr);
 
 typedef struct {
     int in_fd;     /* read side */
@@ -56,33 +60,35 @@ typedef struct rf_listener rf_listener;
  * is replaced; a live one gives RF_EIO ("another server is listening").
  * On success *out owns the socket (or the FIFOs, created here).
  */
-int rf_listener_open(rf_listener **out, const rf_addr *addr, int allow_remote);
+RF_EXTERN int rf_listener_open(rf_listener **out, const rf_addr *addr, int allow_remote);
 /* The descriptor to poll for POLLIN, or -1 while a fifo client holds the pipe. */
-int rf_listener_fd(const rf_listener *l);
+RF_EXTERN int rf_listener_fd(const rf_listener *l);
 /* Accepts one pending client into *out: 1 accepted, 0 none pending, <0 error. */
-int rf_listener_accept(rf_listener *l, rf_conn *out);
+RF_EXTERN int rf_listener_accept(rf_listener *l, rf_conn *out);
 /* Tells a fifo listener its client has gone (the pipe is free again). */
-void rf_listener_release(rf_listener *l);
+RF_EXTERN void rf_listener_release(rf_listener *l);
 /* Closes the listener and removes its socket file or FIFOs. */
-void rf_listener_free(rf_listener *l);
+RF_EXTERN void rf_listener_free(rf_listener *l);
 
 /*
  * Connects to addr, waiting at most timeout_ms. 0, or RF_EIO with the
  * reason (no server, refused, timed out). The descriptors are non-blocking.
  */
-int rf_conn_connect(rf_conn *out, const rf_addr *addr, int timeout_ms);
+RF_EXTERN int rf_conn_connect(rf_conn *out, const rf_addr *addr, int timeout_ms);
 /* Closes the connection's descriptors (not a shared one). */
-void rf_conn_close(rf_conn *c);
+RF_EXTERN void rf_conn_close(rf_conn *c);
 
 /* Writes as much of buf as the peer takes now: bytes written (maybe 0), or
  * RF_ECLOSED when the peer is gone. Never raises SIGPIPE: sockets use
  * MSG_NOSIGNAL, and opening a fifo address sets SIGPIPE to SIG_IGN for the
  * process (pipes have no per-call way). */
-long rf_conn_write(const rf_conn *c, const void *buf, size_t len);
+RF_EXTERN long rf_conn_write(const rf_conn *c, const void *buf, size_t len);
 /* writev(2) counterpart of rf_conn_write. */
-long rf_conn_writev(const rf_conn *c, const struct iovec *iov, int count);
+RF_EXTERN long rf_conn_writev(const rf_conn *c, const struct iovec *iov, int count);
 /* Reads what is there: bytes read, 0 when nothing is pending, RF_ECLOSED
  * at end of stream or on error. */
-long rf_conn_read(const rf_conn *c, void *buf, size_t len);
+RF_EXTERN long rf_conn_read(const rf_conn *c, void *buf, size_t len);
+
+RF_END_DECL
 
 #endif

@@ -41,7 +41,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "reflecta/common.h"
 #include "reflecta/take.h"
+
+RF_BEGIN_DECL
 
 typedef struct rf_view rf_view;
 
@@ -64,7 +67,7 @@ typedef struct {
 } rf_view_options;
 
 /* Defaults as documented above. */
-void rf_view_options_init(rf_view_options *opt);
+RF_EXTERN void rf_view_options_init(rf_view_options *opt);
 
 /*
  * Opens the GL context (a window or offscreen, see opt->mode), loads the
@@ -72,15 +75,15 @@ void rf_view_options_init(rf_view_options *opt);
  * success *out owns everything (rf_view_free). RF_EIO when no GL 3.3
  * context can be had, RF_EFORMAT/RF_EPARSE for a bad avatar or map.
  */
-int rf_view_create(rf_view **out, const rf_view_options *opt);
-void rf_view_free(rf_view *v);
+RF_EXTERN int rf_view_create(rf_view **out, const rf_view_options *opt);
+RF_EXTERN void rf_view_free(rf_view *v);
 
 /* The renderer in use, e.g. "llvmpipe (LLVM 15.0.6, 256 bits), EGL surfaceless". */
-const char *rf_view_renderer(const rf_view *v);
+RF_EXTERN const char *rf_view_renderer(const rf_view *v);
 /* 1 when rendering into a window. */
-int rf_view_has_window(const rf_view *v);
+RF_EXTERN int rf_view_has_window(const rf_view *v);
 /* Rendered size. */
-void rf_view_size(const rf_view *v, int *width, int *height);
+RF_EXTERN void rf_view_size(const rf_view *v, int *width, int *height);
 
 /*
  * Poses the avatar from one frame of a stream with metadata meta: the body
@@ -90,10 +93,10 @@ void rf_view_size(const rf_view *v, int *width, int *height);
  * the solve's error (RF_EINVAL: a calibration but no orientations in the
  * frame) or RF_ENOMEM; the pose is then kept as it was.
  */
-int rf_view_set_frame(rf_view *v, const rf_take_meta *meta, const rf_frame *frame);
+RF_EXTERN int rf_view_set_frame(rf_view *v, const rf_take_meta *meta, const rf_frame *frame);
 /* Back to the rest pose and a neutral face (the mouth at rest, no viseme
  * held); the next body sets the root anew. */
-void rf_view_reset(rf_view *v);
+RF_EXTERN void rf_view_reset(rf_view *v);
 
 /* ---- speech: visemes move the mouth ---- */
 
@@ -118,7 +121,7 @@ typedef enum {
  * writes RF_VIEW_MOUTH_COUNT weights 0..1 to out and returns 0; silence is
  * all zeros. RF_EINVAL for an id outside 0..21 (out untouched).
  */
-int rf_view_viseme_shape(float out[RF_VIEW_MOUTH_COUNT], int viseme);
+RF_EXTERN int rf_view_viseme_shape(float out[RF_VIEW_MOUTH_COUNT], int viseme);
 
 /*
  * A viseme heard at t_ns (nanoseconds on any one clock, CLOCK_MONOTONIC in
@@ -131,28 +134,28 @@ int rf_view_viseme_shape(float out[RF_VIEW_MOUTH_COUNT], int viseme);
  * advances the clock; a time before the latest seen counts as the latest.
  * Returns 0, or RF_EINVAL for an id outside 0..21 (ignored).
  */
-int rf_view_set_viseme(rf_view *v, int viseme, int64_t t_ns);
+RF_EXTERN int rf_view_set_viseme(rf_view *v, int viseme, int64_t t_ns);
 /* Advances the mouth's blend to t_ns (the clock of rf_view_set_viseme). */
-void rf_view_set_time(rf_view *v, int64_t t_ns);
+RF_EXTERN void rf_view_set_time(rf_view *v, int64_t t_ns);
 
 /*
  * A camera command, the original's spoken words: "body" and "face" frame
  * the body or the face; "forward", "backward", "up", "down", "left",
  * "right" move the camera a step. RF_EINVAL for another word.
  */
-int rf_view_camera(rf_view *v, const char *word);
+RF_EXTERN int rf_view_camera(rf_view *v, const char *word);
 
 /*
  * Renders the current pose into bgra (width * height * 4 bytes, may be
  * NULL to skip the read-back) and shows it in the window, if any.
  */
-int rf_view_render(rf_view *v, uint8_t *bgra);
+RF_EXTERN int rf_view_render(rf_view *v, uint8_t *bgra);
 
 /*
  * Handles window events: keys move the camera (arrows, PgUp/PgDn, B body,
  * F face). Returns 1 when the window was closed (or Esc, Q), else 0.
  */
-int rf_view_poll_events(rf_view *v);
+RF_EXTERN int rf_view_poll_events(rf_view *v);
 
 /* ---- the live client ---- */
 
@@ -178,7 +181,7 @@ typedef struct {
     double send_ms;       /* mean time to send one image */
 } rf_view_run_stats;
 
-void rf_view_run_options_init(rf_view_run_options *run);
+RF_EXTERN void rf_view_run_options_init(rf_view_run_options *run);
 
 /*
  * The live viewer: connects to the server (role "viewer"), poses the avatar
@@ -192,8 +195,8 @@ void rf_view_run_options_init(rf_view_run_options *run);
  * stop condition of run (0), the window is closed (0) or an error (<0).
  * stats may be NULL. Not thread-safe: one live viewer a process at a time.
  */
-int rf_view_run(const rf_view_options *opt, const rf_view_run_options *run,
-                rf_view_run_stats *stats);
+RF_EXTERN int rf_view_run(const rf_view_options *opt, const rf_view_run_options *run,
+                          rf_view_run_stats *stats);
 
 /* ---- offline: a take to video and a contact sheet ---- */
 
@@ -212,20 +215,24 @@ typedef struct {
  * up to 12 evenly spaced images to sheet_path; either may be NULL. stats
  * may be NULL. RF_EINVAL for a take without a Kinect body.
  */
-int rf_view_render_take(const char *path, const rf_view_options *opt, uint64_t frames,
-                        const char *y4m_path, const char *sheet_path, rf_view_take_stats *stats);
+RF_EXTERN int rf_view_render_take(const char *path, const rf_view_options *opt, uint64_t frames,
+                                  const char *y4m_path, const char *sheet_path,
+                                  rf_view_take_stats *stats);
 
 /* ---- image files ---- */
 
 /* Writes a BGRA top-down image as an 8-bit RGB PNG (alpha dropped). */
-int rf_view_write_png(const char *path, const uint8_t *bgra, int width, int height);
+RF_EXTERN int rf_view_write_png(const char *path, const uint8_t *bgra, int width, int height);
 
 typedef struct rf_view_y4m rf_view_y4m;
 /* Creates a YUV4MPEG2 file for width x height images at fps. */
-int rf_view_y4m_open(rf_view_y4m **out, const char *path, int width, int height, float fps);
+RF_EXTERN int rf_view_y4m_open(rf_view_y4m **out, const char *path, int width, int height,
+                               float fps);
 /* Appends one BGRA top-down image, converted to 4:2:0 BT.601. */
-int rf_view_y4m_write(rf_view_y4m *y, const uint8_t *bgra);
+RF_EXTERN int rf_view_y4m_write(rf_view_y4m *y, const uint8_t *bgra);
 /* Flushes and closes; 0 or RF_EIO (a write failed on the way). Frees y. */
-int rf_view_y4m_close(rf_view_y4m *y);
+RF_EXTERN int rf_view_y4m_close(rf_view_y4m *y);
+
+RF_END_DECL
 
 #endif

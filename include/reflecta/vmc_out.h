@@ -21,42 +21,47 @@
 #ifndef REFLECTA_VMC_OUT_H
 #define REFLECTA_VMC_OUT_H
 
+#include "reflecta/common.h"
 #include "reflecta/take.h"
+
+RF_BEGIN_DECL
 
 #define RF_HUMAN_BONES 55 /* HumanBodyBones 0 Hips .. 54 UpperChest */
 
 /* HumanBodyBones name ("Hips", "LeftUpperArm", ...), NULL out of range. */
-const char *rf_human_bone_name(int bone);
+RF_EXTERN const char *rf_human_bone_name(int bone);
 /* HumanBodyBones index by exact name, or -1. */
-int rf_human_bone_from_name(const char *name);
+RF_EXTERN int rf_human_bone_from_name(const char *name);
 /* Parent bone in Unity's humanoid hierarchy, -1 for Hips. */
-int rf_human_bone_parent(int bone);
+RF_EXTERN int rf_human_bone_parent(int bone);
 
 /* Right-handed capture frame (+Y up) to Unity's left-handed one and back
  * (the same mapping both ways): (x, y, -z) and (-x, -y, z, w). */
-rf_vec3 rf_unity_vec3(rf_vec3 v);
-rf_quat rf_unity_quat(rf_quat q);
+RF_EXTERN rf_vec3 rf_unity_vec3(rf_vec3 v);
+RF_EXTERN rf_quat rf_unity_quat(rf_quat q);
 
 /* The rig's export frame (skeleton.h: right-handed, +Y up, facing +Z, the
  * left side towards +X) to Unity's (left-handed, +Y up, facing +Z, the
  * left side towards -X): a reflection of x, (-x, y, z) and (x, -y, -z, w).
  * Left stays left. */
-rf_vec3 rf_vmc_from_rig_vec3(rf_vec3 v);
-rf_quat rf_vmc_from_rig_quat(rf_quat q);
+RF_EXTERN rf_vec3 rf_vmc_from_rig_vec3(rf_vec3 v);
+RF_EXTERN rf_quat rf_vmc_from_rig_quat(rf_quat q);
 
 typedef struct rf_vmc_out rf_vmc_out;
 
 /* Opens a sender to "HOST:PORT" (39539 is the receivers' default). */
-int rf_vmc_out_open(rf_vmc_out **out, const char *host_port);
+RF_EXTERN int rf_vmc_out_open(rf_vmc_out **out, const char *host_port);
 /* 1: the avatar mirrors the performer (their left drives its right, face
  * shapes too); 0 (the default): it moves as they do. */
-void rf_vmc_out_set_mirror(rf_vmc_out *v, int mirror);
+RF_EXTERN void rf_vmc_out_set_mirror(rf_vmc_out *v, int mirror);
 /* Sends frame as one bundle; frames without a body send no bones. 0, or
  * RF_EIO (the datagram was refused; the sender stays usable), or the bone
  * solve's error (reported once; the bundle went out without bones). */
-int rf_vmc_out_send(rf_vmc_out *v, const rf_frame *frame, const rf_take_meta *meta);
+RF_EXTERN int rf_vmc_out_send(rf_vmc_out *v, const rf_frame *frame, const rf_take_meta *meta);
 /* Bundles sent so far. */
-unsigned long long rf_vmc_out_count(const rf_vmc_out *v);
-void rf_vmc_out_free(rf_vmc_out *v);
+RF_EXTERN unsigned long long rf_vmc_out_count(const rf_vmc_out *v);
+RF_EXTERN void rf_vmc_out_free(rf_vmc_out *v);
+
+RF_END_DECL
 
 #endif

@@ -22,6 +22,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "reflecta/common.h"
+
+RF_BEGIN_DECL
+
 typedef struct rf_voice rf_voice;
 
 /* The commands, in grammar order. RF_VOICE_NONE: nothing accepted. */
@@ -88,39 +92,39 @@ typedef struct {
 } rf_voice_event_list;
 
 /* Defaults: the default model, threshold 0.5, no callback, quiet. */
-void rf_voice_options_init(rf_voice_options *opt);
+RF_EXTERN void rf_voice_options_init(rf_voice_options *opt);
 
 /* The default model directory and dictionary this build looks for. */
-const char *rf_voice_default_hmm(void);
-const char *rf_voice_default_dict(void);
+RF_EXTERN const char *rf_voice_default_hmm(void);
+RF_EXTERN const char *rf_voice_default_dict(void);
 
 /* The command grammar in JSGF (static text). */
-const char *rf_voice_grammar(void);
+RF_EXTERN const char *rf_voice_grammar(void);
 
 /* "start recording" for RF_VOICE_START_RECORDING, "" for NONE. */
-const char *rf_voice_command_text(rf_voice_command c);
+RF_EXTERN const char *rf_voice_command_text(rf_voice_command c);
 /* "start_recording": an identifier for messages and the command line. */
-const char *rf_voice_command_name(rf_voice_command c);
+RF_EXTERN const char *rf_voice_command_name(rf_voice_command c);
 /* The confirmation to speak for a command ("recording", "stopped", ...). */
-const char *rf_voice_command_confirmation(rf_voice_command c);
+RF_EXTERN const char *rf_voice_command_confirmation(rf_voice_command c);
 
 /*
  * Loads the model and builds both searches (about half a second). Fails
  * with RF_ENOTFOUND naming the missing model or dictionary. On success
  * *out owns the decoder (rf_voice_free).
  */
-int rf_voice_create(rf_voice **out, const rf_voice_options *opt);
+RF_EXTERN int rf_voice_create(rf_voice **out, const rf_voice_options *opt);
 
 /*
  * Feeds n samples of 16 kHz mono audio. Utterances that end inside them
  * are decoded now and reported through the callback. Returns the number of
  * events reported, or a negative RF_E* code. Not while a listen thread runs.
  */
-int rf_voice_feed(rf_voice *v, const int16_t *samples, size_t n);
+RF_EXTERN int rf_voice_feed(rf_voice *v, const int16_t *samples, size_t n);
 
 /* Ends the utterance in progress (end of input) and decodes it. Returns
  * the number of events reported. */
-int rf_voice_flush(rf_voice *v);
+RF_EXTERN int rf_voice_flush(rf_voice *v);
 
 /*
  * Decodes a whole WAV file (PCM or float, any rate: resampled to 16 kHz;
@@ -129,9 +133,9 @@ int rf_voice_flush(rf_voice *v);
  * *out, which the caller initializes to {0} and disposes. The callback is
  * also called. The clock restarts at 0 for the file.
  */
-int rf_voice_recognize_file(rf_voice *v, const char *path, rf_voice_event_list *out);
+RF_EXTERN int rf_voice_recognize_file(rf_voice *v, const char *path, rf_voice_event_list *out);
 
-void rf_voice_event_list_dispose(rf_voice_event_list *list);
+RF_EXTERN void rf_voice_event_list_dispose(rf_voice_event_list *list);
 
 /* 16 kHz mono audio, as rf_voice_feed takes it. */
 typedef struct {
@@ -145,12 +149,12 @@ typedef struct {
  * loop replaying a file in real time). On success *out owns the samples
  * (rf_voice_audio_dispose); errors name the file and what is unsupported.
  */
-int rf_voice_audio_read_file(rf_voice_audio *out, const char *path);
+RF_EXTERN int rf_voice_audio_read_file(rf_voice_audio *out, const char *path);
 
-void rf_voice_audio_dispose(rf_voice_audio *a);
+RF_EXTERN void rf_voice_audio_dispose(rf_voice_audio *a);
 
 /* 1 when this build can capture from a microphone (ALSA). */
-int rf_voice_mic_available(void);
+RF_EXTERN int rf_voice_mic_available(void);
 
 /*
  * Starts a thread that feeds the decoder: source "mic" (or NULL) is the
@@ -160,15 +164,17 @@ int rf_voice_mic_available(void);
  * thread. Fails with RF_EUNSUP when the microphone is asked for and the
  * build has no ALSA, RF_EIO when the device cannot be opened.
  */
-int rf_voice_listen_start(rf_voice *v, const char *source);
+RF_EXTERN int rf_voice_listen_start(rf_voice *v, const char *source);
 
 /* 1 while the listen thread runs (a file source ends by itself). */
-int rf_voice_listening(const rf_voice *v);
+RF_EXTERN int rf_voice_listening(const rf_voice *v);
 
 /* Stops and joins the listen thread; returns its error (0 if none). */
-int rf_voice_listen_stop(rf_voice *v);
+RF_EXTERN int rf_voice_listen_stop(rf_voice *v);
 
 /* Stops any listen thread and frees the decoder. NULL is a no-op. */
-void rf_voice_free(rf_voice *v);
+RF_EXTERN void rf_voice_free(rf_voice *v);
+
+RF_END_DECL
 
 #endif

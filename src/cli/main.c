@@ -7,6 +7,7 @@
 
 #include "cli.h"
 #include "reflecta/error.h"
+#include "reflecta/version.h"
 
 static const cli_command commands[] = {
     {"info", cmd_info, "describe a take: frames, duration, fps, gaps, bodies, face", cmd_info_help},
@@ -83,7 +84,7 @@ int main(int argc, char **argv)
         return CLI_OK;
     }
     if (strcmp(argv[1], "--version") == 0) {
-        printf("reflecta 0.1.0\n");
+        printf("reflecta %s\n", RF_VERSION_STRING);
         return CLI_OK;
     }
     for (size_t i = 0; i < COMMAND_COUNT; i++) {

@@ -19,11 +19,12 @@
 #include <string.h>
 
 #include "io_impl.h"
+#include "reflecta/version.h"
 #include "mocap.pb-c.h"
 
 #define MOCAP_MAGIC   "reflecta.mocap"
 #define MOCAP_VERSION 2
-#define MOCAP_WRITER  "reflecta 0.1.0"
+#define MOCAP_WRITER  "reflecta " RF_VERSION_STRING
 /* Second tag byte of both records; first bytes: field 16 and field 17,
  * wire type 2 (length-delimited). */
 #define MOCAP_TAG_HEADER 0x82

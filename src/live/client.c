@@ -17,6 +17,7 @@
 #include "reflecta/client.h"
 #include "reflecta/error.h"
 #include "reflecta/transport.h"
+#include "reflecta/version.h"
 
 struct rf_client {
     rf_conn conn;
@@ -259,7 +260,7 @@ int rf_client_connect(rf_client **out, const char *addr, const rf_client_options
     c->frame_ready = 1;
     rf_message hello;
     rf_message_init(&hello, RF_MSG_HELLO);
-    snprintf(hello.hello.software, sizeof hello.hello.software, "reflecta 0.1.0");
+    snprintf(hello.hello.software, sizeof hello.hello.software, "reflecta " RF_VERSION_STRING);
     snprintf(hello.hello.token, sizeof hello.hello.token, "%s", opt->token ? opt->token : "");
     snprintf(hello.hello.role, sizeof hello.hello.role, "%s", opt->role ? opt->role : "");
     if ((err = send_message(c, &hello)) < 0)
