@@ -34,6 +34,16 @@
  *     the samples around it: no spins), and an untracked root is placed
  *     by its tracked targets (else interpolated). A bone never tracked in
  *     the whole take falls back to inferred data, then to the rest pose.
+ *   - The fit: the poses above are the initial guess of a per-sample fit
+ *     of the root translation and of every bone rotation that moves a
+ *     joint (the pelvis, spine, chest, neck and, where the rig has them,
+ *     the clavicles included): damped Gauss-Newton on the distance of FK
+ *     to the captured joints with constant bone lengths, tracked joints
+ *     weighted 1, inferred 0.02, filled ones a quarter, and a robust
+ *     (Huber, 5 cm) loss so that one wrong joint does not drag its chain.
+ *     What the joints do not see (the twist of a straight limb) and bones
+ *     held over lost joints stay as the initial guess has them. Not on
+ *     the calibrated path below, nor for custom takes.
  *   - Hand states (open, closed, lasso, with confidence) curl the fingers
  *     of rigs that have them; Unknown and NotTracked hold the last curl.
  *

@@ -748,8 +748,48 @@ void rf_motion_dispose(rf_motion *m)
     memset(m, 0, sizeof *m);
 }
 
+/* Weights of a captured joint in the fit: by tracking state, and less
+ * where a filter bridged it. */
+#define FIT_W_TRACKED  1.0f
+#define FIT_W_INFERRED 0.02f
+#define FIT_W_FILLED   0.25f
+#define FIT_ITERATIONS 2
+
+/* The direction-based poses of samples fit_from.. refined by the fit. */
+static void fit_samples(rf_motion *m, const rf__body_samples *s, size_t fit_from)
+{
+    rf__fit_model fm;
+    if (!rf__fit_init(&fm, &m->rig))
+        return;
+    size_t bc = m->rig.count;
+    for (size_t f = fit_from; f < m->count; f++) {
+        rf_vec3 target[RF_KJ_COUNT];
+        float weight[RF_KJ_COUNT];
+        const rf_joint *j = &s->j[f * s->jc];
+        for (int k = 0; k < RF_KJ_COUNT; k++) {
+            target[k] = j[k].pos;
+            weight[k] = j[k].state == RF_TRACK_TRACKED    ? FIT_W_TRACKED
+                        : j[k].state == RF_TRACK_INFERRED ? FIT_W_INFERRED
+                                                          : 0.0f;
+            if (j[k].flags & RF_JOINT_FILLED)
+                weight[k] *= FIT_W_FILLED;
+        }
+        rf_pose pose;
+        rf_motion_pose(m, f, &pose);
+        rf__fit_pose(&fm, &pose, target, weight, FIT_ITERATIONS);
+        m->root[f] = pose.root;
+        memcpy(m->local + f * bc, pose.local, bc * sizeof *pose.local);
+    }
+}
+
 int rf_solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const char *rig_name,
                   const rf_solve_options *opt)
+{
+    return rf__solve_body(out, take, body_id, rig_name, opt, 0);
+}
+
+int rf__solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const char *rig_name,
+                   const rf_solve_options *opt, size_t fit_from)
 {
     rf_solve_options defaults;
     rf__body_samples s;
@@ -870,6 +910,8 @@ int rf_solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const c
     }
     for (size_t f = 0; f < n; f++)
         m.root[f] = rf_vec3_sub(sv.root[f], m.rig.bones[0].offset);
+    if (kinect && !opt->calibration)
+        fit_samples(&m, &s, fit_from);
     *out = m;
     memset(&m, 0, sizeof m);
 done:

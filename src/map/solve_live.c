@@ -5,11 +5,13 @@
  */
 #include "reflecta/solve_live.h"
 
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "reflecta/error.h"
 #include "reflecta/face.h"
+#include "solve_priv.h"
 
 #define LIVE_WINDOW  15      /* samples solved per frame: 0.5 s at 30 fps */
 #define LIVE_HISTORY 150     /* samples the rest pose is estimated from: 5 s */
@@ -119,7 +121,7 @@ static int live_rest(rf_live_solver *ls, const rf_frame *sample)
     opt.rest_scale = ls->scale;
     opt.twist_offset = NULL;
     rf_motion m;
-    if ((err = rf_solve_body(&m, &ls->history, ls->body, ls->rig_name, &opt)) < 0)
+    if ((err = rf__solve_body(&m, &ls->history, ls->body, ls->rig_name, &opt, SIZE_MAX)) < 0)
         return err;
     memcpy(ls->twist_offset, m.twist_offset, sizeof ls->twist_offset);
     ls->have_offset = 1;
@@ -161,7 +163,8 @@ int rf_live_solver_update(rf_live_solver *ls, const rf_frame *frame, uint64_t bo
     opt.rest_scale = ls->scale;
     opt.twist_offset = ls->have_offset ? ls->twist_offset : NULL;
     rf_motion m;
-    if ((err = rf_solve_body(&m, &ls->window, ls->body, ls->rig_name, &opt)) < 0)
+    if ((err = rf__solve_body(&m, &ls->window, ls->body, ls->rig_name, &opt,
+                              ls->window.count - 1)) < 0)
         return err;
     rf_motion_pose(&m, m.count - 1, pose);
     ls->rig = m.rig;

@@ -30,6 +30,44 @@ void rf__samples_free(rf__body_samples *s);
 /* The performer's rest joints and scale from a Kinect body's samples. */
 int rf__rest_from_samples(rf_vec3 rest[RF_KJ_COUNT], float *scale, const rf__body_samples *s);
 
+/* rf_solve_body, with the fit (solve_fit.c) refining only the samples
+ * from fit_from on (the live solve needs the newest one). */
+int rf__solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const char *rig_name,
+                   const rf_solve_options *opt, size_t fit_from);
+
+/* ---- the fit (solve_fit.c) ---- */
+
+#define RF__FIT_MAX_PARAMS 40
+#define RF__FIT_MAX_DEPTH  16
+#define RF__FIT_MAX_DIM    (3 + 3 * RF__FIT_MAX_PARAMS)
+
+/* What the fit of one rig moves and compares. */
+typedef struct {
+    const rf_rig *rig;
+    int nt;                      /* targets: Kinect joints at a bone's origin */
+    int16_t tbone[RF_KJ_COUNT];  /* the bone at target i */
+    int16_t tjoint[RF_KJ_COUNT]; /* its Kinect joint */
+    int np;                      /* moving bones (the root first) */
+    int16_t pbone[RF__FIT_MAX_PARAMS];
+    int16_t pidx[RF_MAX_JOINTS];                 /* bone -> moving bone index, or -1 */
+    int8_t tanc[RF_KJ_COUNT][RF__FIT_MAX_DEPTH]; /* moving bones above target i */
+    int8_t ntanc[RF_KJ_COUNT];
+    int dim; /* unknowns: 3 (root translation) + 3 per moving bone */
+} rf__fit_model;
+
+/* Sets up the fit of a built-in rig (kept by pointer); returns 1 when
+ * there is something to fit, 0 for a custom rig. */
+int rf__fit_init(rf__fit_model *fm, const rf_rig *rig);
+/*
+ * Refines pose (the initial guess, changed in place) so that FK of the
+ * rig's bones at Kinect joints lands on target[joint] (export frame),
+ * each joint weighted by weight[joint] (0: not compared), with a few
+ * damped Gauss-Newton iterations of a robust (Huber) loss. Returns the
+ * final loss.
+ */
+double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *target,
+                    const float *weight, int iterations);
+
 /* Tracked (level 0), or at least inferred (level 1). */
 static inline int rf__joint_ok(const rf_joint *j, int level)
 {

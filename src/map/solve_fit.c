@@ -1,0 +1,226 @@
+/*
+ * solve_fit.c - the bone solve as a fit (solve.h): per sample, the rig's
+ * root translation and the rotations of every bone that moves a captured
+ * joint are refined so that FK of the rig lands on the captured joints.
+ *
+ * The problem. Unknowns: the root translation t and one small rotation
+ * w_b per moving bone b (a world-frame rotation of b's subtree about b's
+ * origin, applied as local_b <- exp(W_parent^-1 w_b) local_b). Residuals:
+ * FK(joint k) - captured(k) for every Kinect joint k at a bone's origin,
+ * weighted by the caller (tracking state, filled flag). The loss is
+ * robust (Huber, scale FIT_HUBER_M): beyond it a joint pulls with a
+ * constant force, so one wrong joint does not drag its chain.
+ *
+ * The method. Gauss-Newton from the direction-based solve (the initial
+ * guess: it carries the twists from the sensor and the neighbours, the
+ * holds and the spin guards), with the analytic Jacobian of FK positions:
+ * d FK(k) / d w_b = -[FK(k) - origin_b]x for every ancestor b of k's bone,
+ * the identity for t. The normal equations are damped (Levenberg,
+ * FIT_DAMP_M2 on every rotation) so that a rotation the joints do not see
+ * (the twist of a straight limb, a bone whose joints are all lost) stays
+ * where the initial guess put it, and solved by Cholesky. Bones the
+ * initial guess holds (flagged RF_JOINT_FILLED) are held here too. Iteratively
+ * reweighted for the loss. A few iterations converge: the guess is close.
+ */
+#include <math.h>
+#include <string.h>
+
+#include "reflecta/solve.h"
+#include "solve_priv.h"
+
+/* Huber scale of the loss, metres. */
+#define FIT_HUBER_M 0.05
+/* Damping of every rotation (m^2 per rad^2): a lever of 1.4 cm. */
+#define FIT_DAMP_M2 2e-4
+/* A bone the direction solve held or interpolated (its joints lost)
+ * stays held: a damping that no joint outweighs. */
+#define FIT_HOLD_M2 1e2
+
+int rf__fit_init(rf__fit_model *fm, const rf_rig *rig)
+{
+    memset(fm, 0, sizeof *fm);
+    fm->rig = rig;
+    for (size_t b = 0; b < RF_MAX_JOINTS; b++)
+        fm->pidx[b] = -1;
+    if (!rig->kinect || rig->count == 0)
+        return 0;
+    /* Targets: the Kinect joints at a bone's origin. */
+    uint8_t moves[RF_MAX_JOINTS] = {0};
+    for (int k = 0; k < RF_KJ_COUNT; k++) {
+        int b = rf_rig_bone_for_joint(rig, k);
+        if (b < 0)
+            continue;
+        fm->tbone[fm->nt] = (int16_t)b;
+        fm->tjoint[fm->nt] = (int16_t)k;
+        fm->nt++;
+        for (int a = rig->bones[b].parent; a >= 0; a = rig->bones[a].parent)
+            moves[a] = 1;
+    }
+    /* Parameters: the root (always), then every bone above a target that
+     * is not a finger (hand states pose those). */
+    for (size_t b = 0; b < rig->count; b++) {
+        const rf_rig_bone *bone = &rig->bones[b];
+        if (b != 0 && (!moves[b] || bone->end_site || bone->finger))
+            continue;
+        if (fm->np >= RF__FIT_MAX_PARAMS)
+            break;
+        fm->pbone[fm->np] = (int16_t)b;
+        fm->pidx[b] = (int16_t)fm->np;
+        fm->np++;
+    }
+    for (int i = 0; i < fm->nt; i++) {
+        int n = 0;
+        for (int a = rig->bones[fm->tbone[i]].parent; a >= 0; a = rig->bones[a].parent)
+            if (fm->pidx[a] >= 0 && n < RF__FIT_MAX_DEPTH)
+                fm->tanc[i][n++] = (int8_t)fm->pidx[a];
+        fm->ntanc[i] = (int8_t)n;
+    }
+    fm->dim = 3 + 3 * fm->np;
+    return fm->np > 0;
+}
+
+/* Cholesky solve of the dim x dim system a x = b (a is overwritten);
+ * returns 0 when a is not positive definite. */
+static int cholesky_solve(double *a, double *b, int dim, int stride)
+{
+    for (int j = 0; j < dim; j++) {
+        double d = a[j * stride + j];
+        for (int k = 0; k < j; k++)
+            d -= a[j * stride + k] * a[j * stride + k];
+        if (!(d > 1e-18))
+            return 0;
+        d = sqrt(d);
+        a[j * stride + j] = d;
+        for (int i = j + 1; i < dim; i++) {
+            double s = a[i * stride + j];
+            for (int k = 0; k < j; k++)
+                s -= a[i * stride + k] * a[j * stride + k];
+            a[i * stride + j] = s / d;
+        }
+    }
+    for (int i = 0; i < dim; i++) {
+        double s = b[i];
+        for (int k = 0; k < i; k++)
+            s -= a[i * stride + k] * b[k];
+        b[i] = s / a[i * stride + i];
+    }
+    for (int i = dim - 1; i >= 0; i--) {
+        double s = b[i];
+        for (int k = i + 1; k < dim; k++)
+            s -= a[k * stride + i] * b[k];
+        b[i] = s / a[i * stride + i];
+    }
+    return 1;
+}
+
+/* Adds w * A^T B for the 3x3 blocks of rows r, columns c (upper part). */
+static void add_block(double *h, int stride, int r, int c, const double m[9], double w)
+{
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            h[(r + i) * stride + c + j] += w * m[i * 3 + j];
+}
+
+double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *target,
+                    const float *weight, int iterations)
+{
+    enum { S = RF__FIT_MAX_DIM };
+    static _Thread_local double h[S * S];
+    double g[S];
+    rf_vec3 pos[RF_MAX_JOINTS];
+    rf_quat wrot[RF_MAX_JOINTS];
+    const rf_rig *rig = fm->rig;
+    int dim = fm->dim;
+    double cost = 0.0;
+    if (fm->np == 0)
+        return 0.0;
+    for (int it = 0; it <= iterations; it++) {
+        rf_rig_fk(rig, pose, pos, wrot);
+        cost = 0.0;
+        int used = 0;
+        for (int i = 0; i < dim; i++) {
+            memset(&h[i * S], 0, (size_t)dim * sizeof h[0]);
+            g[i] = 0.0;
+        }
+        for (int i = 0; i < fm->nt; i++) {
+            int k = fm->tjoint[i];
+            double w = weight[k];
+            if (!(w > 0.0))
+                continue;
+            rf_vec3 p = pos[fm->tbone[i]];
+            double r[3] = {p.x - target[k].x, p.y - target[k].y, p.z - target[k].z};
+            double e = sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+            cost += w * (e <= FIT_HUBER_M ? 0.5 * e * e : FIT_HUBER_M * (e - 0.5 * FIT_HUBER_M));
+            if (it == iterations)
+                continue;
+            if (e > FIT_HUBER_M)
+                w *= FIT_HUBER_M / e;
+            used++;
+            /* Lever arms from the ancestors' origins. */
+            double u[RF__FIT_MAX_DEPTH][3];
+            int na = fm->ntanc[i];
+            for (int a = 0; a < na; a++) {
+                rf_vec3 o = pos[fm->pbone[fm->tanc[i][a]]];
+                u[a][0] = p.x - o.x;
+                u[a][1] = p.y - o.y;
+                u[a][2] = p.z - o.z;
+            }
+            /* Translation: J = I. */
+            for (int c = 0; c < 3; c++) {
+                h[c * S + c] += w;
+                g[c] += w * r[c];
+            }
+            for (int a = 0; a < na; a++) {
+                int ra = 3 + 3 * fm->tanc[i][a];
+                const double *ua = u[a];
+                /* J_a = -[u]x: J_a^T r = u x r; J_t^T J_a = -[u]x. */
+                g[ra + 0] += w * (ua[1] * r[2] - ua[2] * r[1]);
+                g[ra + 1] += w * (ua[2] * r[0] - ua[0] * r[2]);
+                g[ra + 2] += w * (ua[0] * r[1] - ua[1] * r[0]);
+                double tj[9] = {0, ua[2], -ua[1], -ua[2], 0, ua[0], ua[1], -ua[0], 0};
+                add_block(h, S, 0, ra, tj, w);
+                for (int b = 0; b < na; b++) {
+                    int rb = 3 + 3 * fm->tanc[i][b];
+                    if (rb < ra)
+                        continue;
+                    const double *vb = u[b];
+                    /* J_a^T J_b = (u.v) I - v u^T. */
+                    double d = ua[0] * vb[0] + ua[1] * vb[1] + ua[2] * vb[2];
+                    double m[9];
+                    for (int x = 0; x < 3; x++)
+                        for (int y = 0; y < 3; y++)
+                            m[x * 3 + y] = (x == y ? d : 0.0) - vb[x] * ua[y];
+                    add_block(h, S, ra, rb, m, w);
+                }
+            }
+        }
+        if (it == iterations || used == 0)
+            break;
+        /* Mirror the upper part, damp, solve H d = -g. */
+        for (int i = 0; i < dim; i++)
+            for (int j = 0; j < i; j++)
+                h[i * S + j] = h[j * S + i];
+        for (int q = 0; q < fm->np; q++) {
+            double d = pose->flags[fm->pbone[q]] & RF_JOINT_FILLED ? FIT_HOLD_M2 : FIT_DAMP_M2;
+            for (int c = 3 + 3 * q; c < 6 + 3 * q; c++)
+                h[c * S + c] += d;
+        }
+        for (int i = 0; i < 3; i++)
+            h[i * S + i] += 1e-9;
+        for (int i = 0; i < dim; i++)
+            g[i] = -g[i];
+        if (!cholesky_solve(h, g, dim, S))
+            break;
+        pose->root = rf_vec3_add(pose->root, rf_vec3_make((float)g[0], (float)g[1], (float)g[2]));
+        for (int q = 0; q < fm->np; q++) {
+            int b = fm->pbone[q], par = rig->bones[b].parent;
+            rf_vec3 wv =
+                rf_vec3_make((float)g[3 + 3 * q], (float)g[4 + 3 * q], (float)g[5 + 3 * q]);
+            /* The root rotates about its origin; the translation above
+             * already moves it, so turning the root keeps world[0]. */
+            rf_vec3 lv = par < 0 ? wv : rf_quat_rotate(rf_quat_inverse(wrot[par]), wv);
+            pose->local[b] = rf_quat_normalize(rf_quat_mul(rf_quat_exp(lv), pose->local[b]));
+        }
+    }
+    return cost;
+}
