@@ -204,4 +204,15 @@ void chain_forget(rf_chain *c);
 /* filter_offline.c */
 int offline_apply(rf_chain *c, const filter_stage *s, rf_take *take);
 
+/* One body's samples in a take: frame index and body slot, per step. */
+typedef struct {
+    uint32_t frame;
+    uint32_t body;
+} track_ref;
+
+/* filter_bones.c: plaus[i * joint_count + j] = 1 when joint j's sample at
+ * step i keeps its bones' lengths (never an outlier then). */
+int offline_bone_plausibility(const rf_chain *c, const rf_take *take, const track_ref *refs,
+                              size_t n, uint8_t *plaus);
+
 #endif

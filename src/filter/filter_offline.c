@@ -13,7 +13,11 @@
  * absolute value: robust to motion and spikes), and sets the outlier
  * threshold. Outliers are found first against a running median of 7 (a
  * spike of up to 3 frames cannot move it) and then against the first
- * smoothed pass; gaps up to the stage's limit are bridged by the smoother.
+ * smoothed pass, and a sample that keeps its bones' lengths is never one
+ * (filter_bones.c: fast real motion does, glitches do not). Where the
+ * output stays off the samples by more than the noise for several frames,
+ * the process noise is raised there and the series smoothed again, so fast
+ * motion keeps its peaks. Gaps up to the stage's limit are bridged by the smoother.
  * Orientations are smoothed as sign-aligned quaternion components with one
  * shared ratio, then normalized.
  */
@@ -40,11 +44,13 @@ typedef struct {
     double *var; /* variance factor per step */
     double *tmp; /* scratch for medians, cap */
     double *win;
-    uint8_t *use;     /* a measurement to use */
-    uint8_t *flag;    /* rejected as an outlier */
-    uint8_t *seg;     /* a new segment starts here */
-    uint8_t *has_out; /* out is defined here */
-    double period;    /* nominal frame period, seconds */
+    uint8_t *use;        /* a measurement to use */
+    uint8_t *flag;       /* rejected as an outlier */
+    uint8_t *seg;        /* a new segment starts here */
+    uint8_t *has_out;    /* out is defined here */
+    double *qs;          /* process noise scale per step (1: the take's ratio) */
+    const uint8_t *keep; /* NULL or per step: structurally plausible, never an outlier */
+    double period;       /* nominal frame period, seconds */
     unsigned gap;
 } off_work;
 
@@ -76,7 +82,10 @@ static int work_reserve(off_work *w, size_t n)
     uint8_t *u = realloc(w->use, cap * 4);
     if (u)
         w->use = u;
-    if (!t || !z || !out || !ks || !var || !tmp || !u)
+    double *qs = realloc(w->qs, cap * sizeof(double));
+    if (qs)
+        w->qs = qs;
+    if (!t || !z || !out || !ks || !var || !tmp || !u || !qs)
         return rf_error_set(RF_ENOMEM, ERR_WHERE, 0, 0, "out of memory for %zu frames", n);
     w->flag = w->use + cap;
     w->seg = w->use + 2 * cap;
@@ -94,6 +103,7 @@ static void work_free(off_work *w)
     free(w->var);
     free(w->tmp);
     free(w->use);
+    free(w->qs);
 }
 
 static int cmp_double(const void *a, const void *b)
@@ -176,7 +186,7 @@ static size_t flag_against(off_work *w, size_t n, int dim, const double *ref, do
             scale[d] = jump;
     }
     for (size_t i = 0; i < n; i++) {
-        if (!w->use[i] || w->flag[i] || !w->has_out[i])
+        if (!w->use[i] || w->flag[i] || !w->has_out[i] || (w->keep && w->keep[i]))
             continue;
         int bad = 0;
         if (dim == 4) {
@@ -344,7 +354,7 @@ static double rts_run(off_work *w, size_t n, int dim, int d, double lambda, doub
             double f[3][3], pm[3][3], fp[3][3], np[3][3], nx[3];
             ca_transition(dt, f);
             sym_unpack(p, pm);
-            double dt2 = dt * dt, dt3 = dt2 * dt, dt4 = dt3 * dt, dt5 = dt4 * dt;
+            double dt2 = dt * dt, dt3 = dt2 * dt, dt4 = dt3 * dt, dt5 = dt4 * dt, qi = q * w->qs[i];
             double qm[3][3] = {{dt5 / 20.0, dt4 / 8.0, dt3 / 6.0},
                                {dt4 / 8.0, dt3 / 3.0, dt2 / 2.0},
                                {dt3 / 6.0, dt2 / 2.0, dt}};
@@ -355,8 +365,8 @@ static double rts_run(off_work *w, size_t n, int dim, int d, double lambda, doub
             }
             for (int a = 0; a < 3; a++)
                 for (int b = 0; b < 3; b++)
-                    np[a][b] =
-                        fp[a][0] * f[b][0] + fp[a][1] * f[b][1] + fp[a][2] * f[b][2] + q * qm[a][b];
+                    np[a][b] = fp[a][0] * f[b][0] + fp[a][1] * f[b][1] + fp[a][2] * f[b][2] +
+                               qi * qm[a][b];
             memcpy(x, nx, sizeof x);
             p[0] = np[0][0], p[1] = np[0][1], p[2] = np[0][2];
             p[3] = np[1][1], p[4] = np[1][2], p[5] = np[2][2];
@@ -415,6 +425,53 @@ static double best_lambda(off_work *w, size_t n, int dim, int d0, int d1, const 
 }
 
 /*
+ * Where the smoothed output stays off the samples by more than the noise
+ * explains for several frames running (ADAPT_T: the mean squared residual
+ * in noise sigmas over 5 frames), the motion is faster than the take's one
+ * ratio allows: the process noise of those steps is raised by that excess
+ * and the series smoothed again, up to ADAPT_PASSES times. Fast real motion
+ * then keeps its peaks; still and slow stretches keep their smoothing.
+ * Returns 1 when something changed.
+ */
+#define ADAPT_T      4.0
+#define ADAPT_PASSES 4
+#define ADAPT_MAX    1e6
+
+static int adapt_q(off_work *w, size_t n, int dim, const double *sigma)
+{
+    int changed = 0;
+    for (size_t i = 0; i < n; i++) {
+        double e = -1.0;
+        if (w->use[i] && !w->flag[i] && w->has_out[i]) {
+            e = 0.0;
+            for (int d = 0; d < dim; d++) {
+                double r = (w->z[i * dim + d] - w->out[i * dim + d]) / sigma[d];
+                e += r * r / w->var[i];
+            }
+            e /= dim;
+        }
+        w->tmp[i] = e;
+    }
+    for (size_t i = 0; i < n; i++) {
+        double sum = 0.0;
+        size_t m = 0;
+        size_t lo = i >= 2 ? i - 2 : 0, hi = i + 2 < n ? i + 2 : n - 1;
+        for (size_t k = lo; k <= hi; k++)
+            if (w->tmp[k] >= 0.0) {
+                sum += w->tmp[k];
+                m++;
+            }
+        if (m < 3 || sum / (double)m <= ADAPT_T)
+            continue;
+        double f = sum / (double)m / ADAPT_T;
+        double q = w->qs[i] * f * f;
+        w->qs[i] = q < ADAPT_MAX ? q : ADAPT_MAX;
+        changed = 1;
+    }
+    return changed;
+}
+
+/*
  * Smooths the dim-component series in w (z, t, use, var; n steps) into
  * out; shared: one ratio for all components. sigma_fixed > 0 replaces the
  * measured noise. Returns the number of outliers flagged (w->flag).
@@ -427,6 +484,8 @@ static size_t smooth_series(off_work *w, size_t n, int dim, int shared, double s
     /* Quaternion components move by half the angle: 0.05 m ~ 0.5 rad. */
     double jump = dim == 4 ? 0.25 * (double)op->jump / 0.05 : (double)op->jump;
     memset(w->flag, 0, n);
+    for (size_t i = 0; i < n; i++)
+        w->qs[i] = 1.0;
     for (int d = 0; d < dim; d++) {
         double s = sigma_fixed > 0.0 ? sigma_fixed : noise_sigma(w, n, dim, d);
         sigma[d] = s > 1e-6 ? s : 1e-6; /* noise-free input: next to nothing */
@@ -438,9 +497,9 @@ static size_t smooth_series(off_work *w, size_t n, int dim, int shared, double s
          * motion, the smoother below does not. */
         outliers += flag_against(w, n, dim, w->out, 2.0 * op->outliers, sigma, 2.0 * jump);
     }
+    double lam[4];
     for (int iter = 0; iter < 2; iter++) {
         segments(w, n);
-        double lam[4];
         if (shared) {
             double l = best_lambda(w, n, dim, 0, dim, r);
             for (int d = 0; d < dim; d++)
@@ -458,15 +517,14 @@ static size_t smooth_series(off_work *w, size_t n, int dim, int shared, double s
             break;
         outliers += more;
     }
+    segments(w, n);
+    for (int pass = 0; pass < ADAPT_PASSES && adapt_q(w, n, dim, sigma); pass++)
+        for (int d = 0; d < dim; d++)
+            rts_run(w, n, dim, d, lam[d] * (double)op->smooth, r[d], 1);
     return outliers;
 }
 
 /* ==== bodies and faces of a take ==== */
-
-typedef struct {
-    uint32_t frame;
-    uint32_t body;
-} track_ref;
 
 static int offline_track(rf_chain *c, const filter_stage *s, rf_take *take, off_work *w,
                          const track_ref *refs, size_t n)
@@ -479,6 +537,21 @@ static int offline_track(rf_chain *c, const filter_stage *s, rf_take *take, off_
         return err;
     for (size_t i = 0; i < n; i++)
         w->t[i] = (double)take->frames[refs[i].frame].t_us / 1e6;
+    uint8_t *plaus = NULL, *keep = NULL;
+    if ((s->on & ON_POS) && n > 0) {
+        plaus = malloc(n * c->joint_count);
+        keep = malloc(n);
+        if (!plaus || !keep) {
+            free(plaus);
+            free(keep);
+            return rf_error_set(RF_ENOMEM, ERR_WHERE, 0, 0, "out of memory for %zu frames", n);
+        }
+        if ((err = offline_bone_plausibility(c, take, refs, n, plaus)) < 0) {
+            free(plaus);
+            free(keep);
+            return err;
+        }
+    }
     for (size_t j = 0; j < c->joint_count; j++) {
         for (int part = 0; part < 2; part++) {
             unsigned want = part ? ON_ROT : ON_POS;
@@ -510,7 +583,14 @@ static int offline_track(rf_chain *c, const filter_stage *s, rf_take *take, off_
             }
             if (used < 2)
                 continue;
+            w->keep = NULL;
+            if (!part && plaus) {
+                for (size_t i = 0; i < n; i++)
+                    keep[i] = plaus[i * c->joint_count + j];
+                w->keep = keep;
+            }
             size_t out = smooth_series(w, n, dim, part, part ? sigma_rot : sigma_pos, op);
+            w->keep = NULL;
             c->stats.outliers += out;
             for (size_t i = 0; i < n; i++) {
                 if (!w->has_out[i])
@@ -535,6 +615,8 @@ static int offline_track(rf_chain *c, const filter_stage *s, rf_take *take, off_
             }
         }
     }
+    free(plaus);
+    free(keep);
     return 0;
 }
 
