@@ -1,0 +1,292 @@
+#!/usr/bin/env bash
+# bench/solve/results.sh BUILD_DIR [BASE_BIN] - issue 13's measurements,
+# written to bench/solve/RESULTS.md (see README.md):
+#   - error against the capture (FK of the `--rig kinect` BVH vs the captured
+#     Tracked joints, one similarity alignment a take), per take and per
+#     joint, solve alone (--filter none) and default export, on every shared
+#     capture and fixture;
+#   - true error on synthetic-truth takes (solve_truth: CMU BVH truth, or the
+#     procedural motion without ../shared; cameras at 0, 45, 90 degrees,
+#     seated-like, two people);
+#   - feet: skate and floor penetration of the default export;
+#   - cost per frame (bench_solve), live and whole take.
+# Each with BASE_BIN (default /work/base/build/reflecta: the code at the
+# session's start, "today's solve") beside BUILD_DIR/reflecta when it exists.
+#   BUILD_DIR  a CMake build dir with reflecta, bench/solve_truth, bench/solve_score,
+#              bench/bench_solve
+# Environment: RF_SHARED_DATA (default ../shared/data beside the repository),
+# RF_RESULTS (default bench/solve/RESULTS.md), RF_BENCH_REPS (bench_solve passes, 20).
+set -euo pipefail
+
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(cd "$here/../.." && pwd)
+build=$(cd "${1:-build}" && pwd)
+base=${2:-/work/base/build/reflecta}
+data=${RF_SHARED_DATA:-$root/../shared/data}
+out=${RF_RESULTS:-$here/RESULTS.md}
+now=$build/reflecta
+truth=$build/bench/solve_truth
+score=$build/bench/solve_score
+for x in "$now" "$truth" "$score"; do
+    [ -x "$x" ] || { echo "solve results: $x not built" >&2; exit 1; }
+done
+have_base=1
+[ -x "$base" ] || { have_base=0; echo "solve results: no baseline $base; current only" >&2; }
+work=$(mktemp -d "${TMPDIR:-/tmp}/solve_results.XXXXXX")
+trap 'rm -rf "$work"' EXIT
+
+# ---- inputs ----
+captures=()
+if [ -d "$data/kinect2_csv" ]; then
+    for f in "$data"/kinect2_csv/*.csv; do captures+=("$f"); done
+fi
+fixtures=("$root/tests/data/Ges01_wavehand.csv" "$root/tests/data/kinect_small.csv"
+    "$root/tests/data/ntu_pose.skeleton" "$root/tests/data/one_body.skeleton"
+    "$root/tests/data/two_bodies.skeleton")
+noise=()
+if [ ${#captures[@]} -gt 0 ]; then
+    for f in "${captures[@]}"; do noise+=(--noise "$f"); done
+else
+    noise=(--noise "$root/tests/data/Ges01_wavehand.csv")
+fi
+motions=()
+if [ -f "$data/bvh/cmu_01_01.bvh" ]; then
+    motions+=("$data/bvh/cmu_01_01.bvh")
+    [ -f "$data/bvh/cmu_02_01_crlf.bvh" ] && motions+=("$data/bvh/cmu_02_01_crlf.bvh")
+fi
+"$truth" motion "$work/procedural.bvh"
+motions+=("$work/procedural.bvh")
+
+# The synthetic takes: NAME BVH VIEW VARIANT.
+syn=()
+for m in "${motions[@]}"; do
+    stem=$(basename "$m" .bvh)
+    for v in 0 45 90; do syn+=("$stem.v$v $m $v stand"); done
+done
+syn+=("$(basename "${motions[0]}" .bvh).seated.v0 ${motions[0]} 0 seated")
+syn+=("$(basename "${motions[0]}" .bvh).seated.v45 ${motions[0]} 45 seated")
+syn+=("$(basename "${motions[0]}" .bvh).two.v45 ${motions[0]} 45 two")
+syn+=("$(basename "${motions[0]}" .bvh).two.v0 ${motions[0]} 0 two")
+for s in "${syn[@]}"; do
+    read -r name bvh view variant <<<"$s"
+    "$truth" make "$bvh" "$work/$name.mocap" "$work/$name.truth.mocap" --view "$view" \
+        --variant "$variant" "${noise[@]}" 2>>"$work/truth.log"
+done
+
+# ---- exports and scores ----
+# run BIN TAG IN NAME FILTER -> writes $work/NAME.TAG.bvh (and .bodyK.bvh)
+run() {
+    local bin=$1 tag=$2 in=$3 name=$4 filter=$5
+    local args=(convert -q "$in" "$work/$name.$tag.bvh" --rig kinect)
+    [ "$filter" = none ] && args+=(--filter none)
+    "$bin" "${args[@]}" 2>>"$work/convert.log" || echo "solve results: $bin convert $in failed" >&2
+}
+# bodies NAME TAG: the BVH files of each body, in order.
+bodies() {
+    if [ -f "$work/$1.$2.body1.bvh" ]; then
+        local k=1
+        while [ -f "$work/$1.$2.body$k.bvh" ]; do echo "$work/$1.$2.body$k.bvh"; k=$((k + 1)); done
+    else
+        echo "$work/$1.$2.bvh"
+    fi
+}
+# get FILE KEY
+get() { sed -n "s/^$2=//p" "$1"; }
+bins=(now)
+[ $have_base = 1 ] && bins+=(base)
+binof() { [ "$1" = now ] && echo "$now" || echo "$base"; }
+
+# score_set NAME REF: rows "NAME body K TAG mean p95" for every bin x filter.
+score_set() {
+    local name=$1 ref=$2
+    for b in "${bins[@]}"; do
+        for flt in none default; do
+            local tag=$b.$flt k=0
+            for f in $(bodies "$name" "$tag"); do
+                [ -f "$f" ] || continue
+                if "$score" "$f" "$ref" --body $k >"$f.score" 2>>"$work/score.log"; then
+                    echo "$name $((k + 1)) $tag $(get "$f.score" mean_cm) $(get "$f.score" p95_cm)"
+                fi
+                k=$((k + 1))
+            done
+        done
+    done
+}
+
+echo "solve results: ${#captures[@]} captures, ${#fixtures[@]} fixtures, ${#syn[@]} synthetic takes" >&2
+: >"$work/capture.rows"
+for f in "${captures[@]}" "${fixtures[@]}"; do
+    name=$(basename "$f")
+    name=${name%.*}
+    case "$f" in "$root"/tests/data/*) name="fixture:$name" ;; esac
+    for b in "${bins[@]}"; do
+        run "$(binof "$b")" "$b.none" "$f" "$name" none
+        run "$(binof "$b")" "$b.default" "$f" "$name" default
+    done
+    score_set "$name" "$f" >>"$work/capture.rows"
+done
+: >"$work/syn.rows"
+for s in "${syn[@]}"; do
+    read -r name bvh view variant <<<"$s"
+    for b in "${bins[@]}"; do
+        run "$(binof "$b")" "$b.none" "$work/$name.mocap" "$name" none
+        run "$(binof "$b")" "$b.default" "$work/$name.mocap" "$name" default
+    done
+    score_set "$name" "$work/$name.truth.mocap" >>"$work/syn.rows"
+done
+
+# ---- tables ----
+# table ROWS: NAME body mean/p95 for base none, base default, now none, now default
+table() {
+    awk -v have_base=$have_base -v kind="$2" '
+    { key = $1 " " $2; if (!(key in seen)) { seen[key] = 1; order[n++] = key }
+      m[key, $3] = $4; p[key, $3] = $5 }
+    function cell(k, t) { return ((k, t) in m) ? sprintf("%.2f / %.2f", m[k, t], p[k, t]) : "n/a" }
+    END {
+      if (kind == "capture") {
+        tn = 1.2; tpn = 4.2; td = 1.4; tpd = 4.5
+      } else { tn = 1.6; tpn = 5.2; td = 2.0; tpd = 5.5 }
+      printf "| take | body | today: solve alone | today: default export | now: solve alone | now: default export | now vs today (default, mean) | targets (alone %.1f/%.1f, default %.1f/%.1f) |\n", tn, tpn, td, tpd
+      print "|---|---:|---:|---:|---:|---:|---:|---|"
+      for (i = 0; i < n; i++) {
+        k = order[i]; split(k, a, " ")
+        d = ((k, "now.default") in m && (k, "base.default") in m) ? m[k, "now.default"] - m[k, "base.default"] : 0
+        verdict = ((k, "base.default") in m) ? (d < 0 ? sprintf("better (%+.2f)", d) : sprintf("**not better** (%+.2f)", d)) : "n/a"
+        ok1 = m[k, "now.none"] <= tn && p[k, "now.none"] <= tpn ? "alone ok" : "alone **over**"
+        ok2 = m[k, "now.default"] <= td && p[k, "now.default"] <= tpd ? "default ok" : "default **over**"
+        printf "| %s | %s | %s | %s | %s | %s | %s | %s, %s |\n", a[1], a[2], cell(k, "base.none"), cell(k, "base.default"), cell(k, "now.none"), cell(k, "now.default"), verdict, ok1, ok2
+      }
+    }' "$1"
+}
+
+# perjoint NAMES... : per-joint mean (cm) of now.TAG for the named takes.
+perjoint() {
+    local tag=$1
+    shift
+    local files=()
+    for n in "$@"; do files+=("$work/$n.$tag.bvh.score"); done
+    {
+        printf "| joint |"
+        for n in "$@"; do printf " %s |" "$n"; done
+        printf "\n|---|"
+        for n in "$@"; do printf -- "---:|"; done
+        printf "\n"
+        for j in SpineBase SpineMid Neck Head ShoulderLeft ElbowLeft WristLeft HandLeft \
+            ShoulderRight ElbowRight WristRight HandRight HipLeft KneeLeft AnkleLeft FootLeft \
+            HipRight KneeRight AnkleRight FootRight SpineShoulder HandTipLeft ThumbLeft \
+            HandTipRight ThumbRight; do
+            printf "| %s |" "$j"
+            for f in "${files[@]}"; do
+                v=$([ -f "$f" ] && awk -v j="$j" '$1 == "joint" && $2 == j {printf "%.2f", $3}' "$f")
+                printf " %s |" "${v:-n/a}"
+            done
+            printf "\n"
+        done
+    }
+}
+
+feet() {
+    echo "| take | today: skate (cm/s) | today: penetration (mm) | now: skate (cm/s) | now: penetration (mm) | now: contact share |"
+    echo "|---|---:|---:|---:|---:|---:|"
+    for f in "${captures[@]}"; do
+        local n
+        n=$(basename "$f" .csv)
+        local a="$work/$n.base.default.bvh.score" b="$work/$n.now.default.bvh.score"
+        printf "| %s | %s | %s | %s | %s | %s |\n" "$n" \
+            "$([ -f "$a" ] && get "$a" skate_cms || echo n/a)" "$([ -f "$a" ] && get "$a" penetration_mm || echo n/a)" \
+            "$(get "$b" skate_cms)" "$(get "$b" penetration_mm)" "$(get "$b" contact_share)"
+    done
+}
+
+cost=""
+if [ -x "$build/bench/bench_solve" ]; then
+    cost=$("$build/bench/bench_solve" "$root/tests/data/Ges01_wavehand.csv" --reps "${RF_BENCH_REPS:-20}" 2>&1 || true)
+fi
+cget() { echo "$cost" | sed -n "s/^$1=//p"; }
+us() { awk -v n="$(cget "$1")" 'BEGIN {if (n == "") print "n/a"; else printf "%.1f", n / 1000}'; }
+
+cap_names=()
+for f in "${captures[@]}"; do cap_names+=("$(basename "$f" .csv)"); done
+side=()
+for s in "${syn[@]}"; do
+    read -r name bvh view variant <<<"$s"
+    [ "$variant" = stand ] && [ "$view" != 0 ] && side+=("$name")
+done
+cpu=$(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo 2>/dev/null | head -1)
+btype=$(sed -n 's/^CMAKE_BUILD_TYPE:[^=]*=//p' "$build/CMakeCache.txt" 2>/dev/null | head -1)
+commit=$(git -C "$root" rev-parse --short HEAD 2>/dev/null || echo unknown)
+
+{
+    cat <<MD
+# Solve fidelity results (issue 13)
+
+Produced by \`bench/solve/results.sh\` (see README.md). Do not edit by hand: run it again.
+
+- date: $(date -u '+%Y-%m-%d %H:%M UTC'); code: \`$commit\`; build: \`$build\` ($btype)
+- machine: ${cpu:-unknown CPU}, $(nproc) CPUs, $(uname -sr)
+- "today" is \`$base\` (the code at the session's start)$([ $have_base = 1 ] || echo ": not available, so not shown")
+- measure: our FK of the \`--rig kinect\` BVH (\`rf_bvh_fk\`, equal to Blender's import within
+  0.02 mm) against the reference's joints after one similarity alignment a take;
+  "solve alone" is \`--filter none\`, "default export" the offline smoother. Cells are
+  mean / p95 in cm.
+
+## Error against the capture (Tracked joints)
+
+Issue targets: solve alone at most 1.2 cm mean and 4.2 cm p95, default export 1.4 / 4.5 on
+each shared capture. Fixtures (tests/data) are small and partly synthetic; shown for
+completeness.
+
+$(table "$work/capture.rows" capture)
+
+Per joint, mean cm, now, solve alone:
+
+$(perjoint now.none "${cap_names[@]}")
+
+Per joint, mean cm, now, default export:
+
+$(perjoint now.default "${cap_names[@]}")
+
+## True error on synthetic-truth takes
+
+\`solve_truth\` (README.md): $(for m in "${motions[@]}"; do printf '`%s` ' "$(basename "$m")"; done)seen from
+0, 45 and 90 degrees, seated-like and two performers; noise and bone-length variation measured
+on $([ ${#captures[@]} -gt 0 ] && echo "the ${#captures[@]} shared captures" || echo "the vendored Ges01 capture"), self-occlusion stated.
+Every joint of the truth counts, hidden ones included. \`procedural\` is solve_truth's own motion.
+Issue target: the side views (45, 90) at most 2 cm mean for the default export, and better
+than today's solve on every take. The "targets" column applies the unseen-take figures of the
+issue (1.6 / 5.2 alone, 2.0 / 5.5 default) to every synthetic take.
+
+$(table "$work/syn.rows" syn)
+
+What the generator reported:
+
+\`\`\`
+$(sed "s|$work/||g" "$work/truth.log")
+\`\`\`
+
+Per joint, mean cm, now, default export, side views:
+
+$(perjoint now.default "${side[@]}")
+
+## Feet (default export, shared captures)
+
+Until contacts are in the take, a Foot joint counts as in contact while it is within 3 cm of
+the floor, the floor being the 2nd percentile of the captured Foot heights; skate is its mean
+horizontal speed then, penetration its mean depth below the floor then. Issue targets: skate
+at most 1 cm/s, penetration at most 5 mm.
+
+$(feet)
+
+## Cost per frame (bench_solve, \`tests/data/Ges01_wavehand.csv\`)
+
+| path | µs per frame |
+|---|---:|
+| live solver (\`rf_live_solver_update\`) | $(us live_ns) |
+| one-frame take per frame (baseline) | $(us single_ns) |
+| whole take (\`rf_solve_body\`, per frame) | $(us take_ns) |
+
+Live against the baseline: $(cget live_over_single) x; $(cget live_share_of_30fps) % of a 30 fps frame. Build type
+$btype (use Release for these figures; the issue's bound is 250 µs per body per frame).
+MD
+} >"$out"
+echo "solve results: wrote $out" >&2

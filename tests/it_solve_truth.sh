@@ -1,0 +1,115 @@
+#!/bin/bash
+# it_solve_truth.sh - the solve and the offline smoother against a known
+# truth (issue 13). bench/solve's solve_truth makes Kinect-like takes of its
+# procedural motion seen from 45 and 90 degrees (noise and bone-length
+# variation measured on the vendored Ges01 capture, self-occlusion);
+# `reflecta convert --rig kinect` exports them; solve_score compares our FK
+# of the BVH with the truth after one similarity alignment. Checks:
+#   - the default export's true error: at most 2.0 cm mean at 45 degrees
+#     (the issue's target); at 90 degrees at most 5.0 cm (what main reaches
+#     today: the issue's 2 cm is not met yet there, see RESULTS.md);
+#   - the smoother lowers the true error against --filter none on both;
+#   - with ../shared/data: on Ges03 and Ges06 (fast arms) the default export
+#     adds at most 3 mm mean to --filter none against the capture, and the
+#     smoother rejects at most 25 outliers on Ges06 (it rejected 30 fast-arm
+#     samples before).
+set -u
+BIN=${RF_BIN:?RF_BIN not set}
+SRC=${RF_SRC:?RF_SRC not set}
+DATA=${RF_TEST_DATA:-$SRC/tests/data}
+SHARED=${RF_SHARED_DATA:-}
+TMP=${RF_TMP:-/tmp}/it_solve_truth
+TRUTH=$(dirname "$BIN")/bench/solve_truth
+SCORE=$(dirname "$BIN")/bench/solve_score
+for x in "$TRUTH" "$SCORE"; do
+    if [ ! -x "$x" ]; then
+        echo "skipped: $x is not built"
+        exit 77
+    fi
+done
+rm -rf "$TMP"
+mkdir -p "$TMP"
+fail=0
+
+mean_of() { sed -n 's/^mean_cm=//p' "$1"; }
+# le A B: A <= B (decimals)
+le() { awk -v a="$1" -v b="$2" 'BEGIN {exit !(a != "" && a <= b)}'; }
+
+if ! "$TRUTH" motion "$TMP/motion.bvh"; then
+    echo "FAIL: solve_truth motion"
+    exit 1
+fi
+for view in 45 90; do
+    bound=2.0
+    [ $view = 90 ] && bound=5.0
+    t=$TMP/side$view
+    if ! "$TRUTH" make "$TMP/motion.bvh" "$t.mocap" "$t.truth.mocap" --view $view \
+        --noise "$DATA/Ges01_wavehand.csv" 2>"$t.log"; then
+        echo "FAIL: solve_truth make --view $view: $(cat "$t.log")"
+        fail=1
+        continue
+    fi
+    if ! "$BIN" convert -q "$t.mocap" "$t.bvh" --rig kinect ||
+        ! "$BIN" convert -q "$t.mocap" "$t.none.bvh" --rig kinect --filter none ||
+        ! "$SCORE" "$t.bvh" "$t.truth.mocap" >"$t.score" ||
+        ! "$SCORE" "$t.none.bvh" "$t.truth.mocap" >"$t.none.score"; then
+        echo "FAIL: converting or scoring the $view degree take"
+        fail=1
+        continue
+    fi
+    d=$(mean_of "$t.score")
+    n=$(mean_of "$t.none.score")
+    if le "$d" $bound; then
+        echo "ok   $view degrees: default export true error $d cm mean (bound $bound)"
+    else
+        echo "FAIL $view degrees: default export true error $d cm mean > $bound"
+        fail=1
+    fi
+    if le "$d" "$n"; then
+        echo "ok   $view degrees: the smoother lowers the true error ($n -> $d cm)"
+    else
+        echo "FAIL $view degrees: the smoother raises the true error ($n -> $d cm)"
+        fail=1
+    fi
+done
+
+if [ -n "$SHARED" ] && [ -d "$SHARED/kinect2_csv" ]; then
+    for name in Ges03_drawlines Ges06_chickenwing; do
+        f=$SHARED/kinect2_csv/$name.csv
+        c=$TMP/$name
+        if ! "$BIN" convert "$f" "$c.bvh" --rig kinect >"$c.log" 2>&1 ||
+            ! "$BIN" convert -q "$f" "$c.none.bvh" --rig kinect --filter none ||
+            ! "$SCORE" "$c.bvh" "$f" >"$c.score" || ! "$SCORE" "$c.none.bvh" "$f" >"$c.none.score"; then
+            echo "FAIL: converting or scoring $name"
+            fail=1
+            continue
+        fi
+        d=$(mean_of "$c.score")
+        n=$(mean_of "$c.none.score")
+        added=$(awk -v d="$d" -v n="$n" 'BEGIN {printf "%.2f", (d - n) * 10}')
+        if le "$added" 3.0; then
+            echo "ok   $name: the smoother adds $added mm to the error against the capture ($n -> $d cm)"
+        else
+            echo "FAIL $name: the smoother adds $added mm > 3 mm ($n -> $d cm)"
+            fail=1
+        fi
+        outliers=$(grep -o '[0-9]* outliers rejected' "$c.log" | grep -o '^[0-9]*')
+        if [ "$name" = Ges06_chickenwing ]; then
+            if le "${outliers:-x}" 25; then
+                echo "ok   $name: $outliers outliers rejected"
+            else
+                echo "FAIL $name: ${outliers:-no count of} outliers rejected (> 25: fast arms taken for glitches)"
+                fail=1
+            fi
+        fi
+    done
+else
+    echo "note: $SHARED/kinect2_csv not found; the captures' checks skipped"
+fi
+
+if [ $fail != 0 ]; then
+    echo "it_solve_truth: FAILED"
+    exit 1
+fi
+echo "it_solve_truth: all checks passed"
+exit 0
