@@ -6,7 +6,7 @@ bin=${RF_BIN:?}
 tmp=${RF_TMP:-/tmp}/it_face_cli
 rm -rf "$tmp" && mkdir -p "$tmp"
 command -v protoc >/dev/null || { echo "skipped: protoc absent"; exit 77; }
-protoc --proto_path="$RF_PROTO_DIR" --encode=MoCapData "$RF_PROTO_DIR/legacy.proto" \
+protoc --proto_path="$RF_PROTO_DIR" --encode=reflecta.legacy.MoCapData "$RF_PROTO_DIR/legacy.proto" \
     <"$RF_TEST_DATA/legacy_face_map.txtpb" >"$tmp/face.mocap"
 fail=0
 for map in arkit:52:1 mixamo:50:100 vrm:0:1 kinect:17:0; do

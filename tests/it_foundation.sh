@@ -110,7 +110,7 @@ PY
 "$bin" convert -q "$src" "$tmp/legacy.mocap" --legacy
 if command -v protoc >/dev/null; then
     check "legacy decodes with protoc" bash -c \
-        "protoc --proto_path='$RF_PROTO_DIR' --decode=MoCapData '$RF_PROTO_DIR/legacy.proto' <'$tmp/legacy.mocap' | grep -c SkeletonTransforms | grep -qx 3850"
+        "protoc --proto_path='$RF_PROTO_DIR' --decode=reflecta.legacy.MoCapData '$RF_PROTO_DIR/legacy.proto' <'$tmp/legacy.mocap' | grep -c SkeletonTransforms | grep -qx 3850"
     check "v2 decodes with protoc" bash -c \
         "protoc --proto_path='$RF_PROTO_DIR' --decode=reflecta.mocap.Take '$RF_PROTO_DIR/mocap.proto' <'$tmp/a.mocap' | grep -q 'magic: \"reflecta.mocap\"'"
 else

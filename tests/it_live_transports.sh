@@ -141,7 +141,7 @@ check $? "recording by keys on standard input (r, m, s, q)"
 if command -v protoc >/dev/null; then
     proto="$RF_SRC/proto"
     "$TOOL" encode-sample "$d/new.bin"
-    protoc --proto_path="$proto" --decode=CommandMessage "$proto/legacy.proto" <"$d/new.bin" \
+    protoc --proto_path="$proto" --decode=reflecta.legacy.CommandMessage "$proto/legacy.proto" <"$d/new.bin" \
         >"$d/new.txt"
     n=$(grep -c "^  SkeletonTransforms {" "$d/new.txt")
     protoc --proto_path="$proto" --decode=reflecta.protocol.CommandMessage \
@@ -151,7 +151,7 @@ if command -v protoc >/dev/null; then
     check $? "a 2015 decoder reads a v2 frame (KinectBody with 25 joints); protoc reads the rest"
     printf 'CommandType: KinectBody\nKinectBody { %s SkeletonTransforms { Rotation { Y: 0.6 W: 0.8 } Time: 2.5 } }\n' \
         "$(for i in 1 2 3 4 5; do printf 'SkeletonTransforms { } '; done)" |
-        protoc --proto_path="$proto" --encode=CommandMessage "$proto/legacy.proto" >"$d/old.bin"
+        protoc --proto_path="$proto" --encode=reflecta.legacy.CommandMessage "$proto/legacy.proto" >"$d/old.bin"
     out=$("$TOOL" decode "$d/old.bin")
     echo "2015 message: $out"
     echo "$out" | grep -q "kind=0 legacy=1 bodies=1 face=0 t_us=2500000 elbow_left_state=2 has_rot=1 rot=0.0000,0.6000,0.0000,0.8000"

@@ -705,7 +705,8 @@ static void test_legacy_face_to_arkit_and_mixamo(void)
     test_data_path(txt, sizeof txt, "legacy_face_map.txtpb");
     test_tmp_path(mocap, sizeof mocap, "legacy_face_map.mocap");
     snprintf(cmd, sizeof cmd,
-             "protoc --encode=MoCapData -I '%s' '%s/legacy.proto' < '%s' > '%s' 2>/dev/null",
+             "protoc --encode=reflecta.legacy.MoCapData -I '%s' '%s/legacy.proto' < '%s' > '%s' "
+             "2>/dev/null",
              proto_dir ? proto_dir : "proto", proto_dir ? proto_dir : "proto", txt, mocap);
     if (system(cmd) != 0) {
         printf("note: protoc could not encode %s: legacy face test skipped\n", txt);

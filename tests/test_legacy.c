@@ -86,7 +86,8 @@ static void test_fixture(void)
     }
     test_data_path(txt, sizeof txt, "legacy_face.txtpb");
     test_tmp_path(bin, sizeof bin, "legacy_face.mocap");
-    snprintf(cmd, sizeof cmd, "protoc --encode=MoCapData -I '%s' '%s/legacy.proto' < '%s' > '%s'",
+    snprintf(cmd, sizeof cmd,
+             "protoc --encode=reflecta.legacy.MoCapData -I '%s' '%s/legacy.proto' < '%s' > '%s'",
              proto, proto, txt, bin);
     REQUIRE(system(cmd) == 0);
     REQUIRE(rf_format_detect(&fmt, bin) == 0);
@@ -338,9 +339,10 @@ static void test_writer_roundtrip(void)
 
     if (have_protoc()) {
         test_tmp_path(out, sizeof out, "legacy_written.txt");
-        snprintf(cmd, sizeof cmd,
-                 "protoc --decode=MoCapData -I '%s' '%s/legacy.proto' < '%s' > '%s'", proto, proto,
-                 path, out);
+        snprintf(
+            cmd, sizeof cmd,
+            "protoc --decode=reflecta.legacy.MoCapData -I '%s' '%s/legacy.proto' < '%s' > '%s'",
+            proto, proto, path, out);
         CHECK(system(cmd) == 0);
         snprintf(cmd, sizeof cmd, "test $(grep -c '^BodyFrames {' '%s') -eq 12", out);
         CHECK(system(cmd) == 0);

@@ -3,7 +3,7 @@
  */
 #include "names.h"
 
-const char *const names_arkit52[NAMES_ARKIT52_COUNT] = {
+const char *const rf__names_arkit52[NAMES_ARKIT52_COUNT] = {
     "eyeBlinkLeft",      "eyeLookDownLeft",    "eyeLookInLeft",
     "eyeLookOutLeft",    "eyeLookUpLeft",      "eyeSquintLeft",
     "eyeWideLeft",       "eyeBlinkRight",      "eyeLookDownRight",

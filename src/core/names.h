@@ -11,6 +11,6 @@
  * camelCase as Apple's ARFaceAnchor.BlendShapeLocation: the channel names
  * of RF_FACE_ARKIT52 (take.c) and the targets of the "arkit" face map
  * (facemap.c). */
-extern const char *const names_arkit52[NAMES_ARKIT52_COUNT];
+extern const char *const rf__names_arkit52[NAMES_ARKIT52_COUNT];
 
 #endif

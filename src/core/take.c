@@ -33,7 +33,7 @@ void rf_take_meta_set_face(rf_take_meta *meta, rf_face_set set)
     } else if (set == RF_FACE_ARKIT52) {
         meta->face_channel_count = NAMES_ARKIT52_COUNT;
         for (int i = 0; i < NAMES_ARKIT52_COUNT; i++)
-            strcpy(meta->face_channel_names[i], names_arkit52[i]);
+            strcpy(meta->face_channel_names[i], rf__names_arkit52[i]);
     }
 }
 

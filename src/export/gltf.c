@@ -99,7 +99,7 @@ static int gltf_times_grid(gltf_times *out, const rf_export_grid *g, const char 
 static int gltf_times_input(gltf_doc *d, gltf_times *t)
 {
     if (t->input < 0)
-        t->input = gltf_accessor_f32(d, t->sec, t->count, "SCALAR", 1, 0, 1);
+        t->input = rf__gltf_accessor_f32(d, t->sec, t->count, "SCALAR", 1, 0, 1);
     return t->input;
 }
 
@@ -111,11 +111,13 @@ static int gltf_primitive(gltf_doc *d, cJSON *prim, const rf_mannequin *m, int s
                           int material)
 {
     size_t nv = m->vertex_count;
-    cJSON *attr = gltf_set_obj(d, prim, "attributes");
-    gltf_set_num(d, attr, "POSITION",
-                 gltf_accessor_f32(d, &m->positions[0].x, nv, "VEC3", 3, GLTF_ARRAY_BUFFER, 1));
-    gltf_set_num(d, attr, "NORMAL",
-                 gltf_accessor_f32(d, &m->normals[0].x, nv, "VEC3", 3, GLTF_ARRAY_BUFFER, 0));
+    cJSON *attr = rf__gltf_set_obj(d, prim, "attributes");
+    rf__gltf_set_num(
+        d, attr, "POSITION",
+        rf__gltf_accessor_f32(d, &m->positions[0].x, nv, "VEC3", 3, GLTF_ARRAY_BUFFER, 1));
+    rf__gltf_set_num(
+        d, attr, "NORMAL",
+        rf__gltf_accessor_f32(d, &m->normals[0].x, nv, "VEC3", 3, GLTF_ARRAY_BUFFER, 0));
     if (skinned) {
         uint16_t *j = calloc(nv * 4, sizeof *j);
         float *w = calloc(nv * 4, sizeof *w);
@@ -128,10 +130,10 @@ static int gltf_primitive(gltf_doc *d, cJSON *prim, const rf_mannequin *m, int s
             j[4 * i] = m->bones[i];
             w[4 * i] = 1.0f;
         }
-        gltf_set_num(d, attr, "JOINTS_0",
-                     gltf_accessor_u16(d, j, nv, "VEC4", 4, GLTF_ARRAY_BUFFER));
-        gltf_set_num(d, attr, "WEIGHTS_0",
-                     gltf_accessor_f32(d, w, nv, "VEC4", 4, GLTF_ARRAY_BUFFER, 0));
+        rf__gltf_set_num(d, attr, "JOINTS_0",
+                         rf__gltf_accessor_u16(d, j, nv, "VEC4", 4, GLTF_ARRAY_BUFFER));
+        rf__gltf_set_num(d, attr, "WEIGHTS_0",
+                         rf__gltf_accessor_f32(d, w, nv, "VEC4", 4, GLTF_ARRAY_BUFFER, 0));
         free(j);
         free(w);
     }
@@ -141,15 +143,16 @@ static int gltf_primitive(gltf_doc *d, cJSON *prim, const rf_mannequin *m, int s
             return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
         for (size_t i = 0; i < m->index_count; i++)
             ix[i] = (uint16_t)m->indices[i];
-        gltf_set_num(
+        rf__gltf_set_num(
             d, prim, "indices",
-            gltf_accessor_u16(d, ix, m->index_count, "SCALAR", 1, GLTF_ELEMENT_ARRAY_BUFFER));
+            rf__gltf_accessor_u16(d, ix, m->index_count, "SCALAR", 1, GLTF_ELEMENT_ARRAY_BUFFER));
         free(ix);
     } else {
-        gltf_set_num(d, prim, "indices",
-                     gltf_accessor_u32(d, m->indices, m->index_count, GLTF_ELEMENT_ARRAY_BUFFER));
+        rf__gltf_set_num(
+            d, prim, "indices",
+            rf__gltf_accessor_u32(d, m->indices, m->index_count, GLTF_ELEMENT_ARRAY_BUFFER));
     }
-    gltf_set_num(d, prim, "material", material);
+    rf__gltf_set_num(d, prim, "material", material);
     return 0;
 }
 
@@ -161,12 +164,12 @@ static void gltf_materials(gltf_doc *d, int with_body, int with_face)
     const char *names[2] = {"Mannequin", "Face"};
     const float *colour[2] = {body, face};
     for (int i = with_body ? 0 : 1; i < (with_face ? 2 : 1); i++) {
-        cJSON *m = gltf_append(d, d->materials, NULL);
-        gltf_set_str(d, m, "name", names[i]);
-        cJSON *pbr = gltf_set_obj(d, m, "pbrMetallicRoughness");
-        gltf_set_floats(d, pbr, "baseColorFactor", colour[i], 4);
-        gltf_set_num(d, pbr, "metallicFactor", 0.0);
-        gltf_set_num(d, pbr, "roughnessFactor", 0.8);
+        cJSON *m = rf__gltf_append(d, d->materials, NULL);
+        rf__gltf_set_str(d, m, "name", names[i]);
+        cJSON *pbr = rf__gltf_set_obj(d, m, "pbrMetallicRoughness");
+        rf__gltf_set_floats(d, pbr, "baseColorFactor", colour[i], 4);
+        rf__gltf_set_num(d, pbr, "metallicFactor", 0.0);
+        rf__gltf_set_num(d, pbr, "roughnessFactor", 0.8);
     }
 }
 
@@ -185,31 +188,31 @@ static int gltf_face(gltf_doc *d, const rf_export_face *face, rf_vec3 centre, fl
                                   names, face->count);
     if (err < 0)
         return err;
-    cJSON *m = gltf_append(d, d->meshes, &mesh);
-    gltf_set_str(d, m, "name", "Face");
-    cJSON *prims = gltf_set_arr(d, m, "primitives");
-    cJSON *prim = gltf_append(d, prims, NULL);
+    cJSON *m = rf__gltf_append(d, d->meshes, &mesh);
+    rf__gltf_set_str(d, m, "name", "Face");
+    cJSON *prims = rf__gltf_set_arr(d, m, "primitives");
+    cJSON *prim = rf__gltf_append(d, prims, NULL);
     if ((err = gltf_primitive(d, prim, &fm.mesh, skin >= 0, material)) < 0)
         goto done;
-    cJSON *targets = gltf_set_arr(d, prim, "targets");
+    cJSON *targets = rf__gltf_set_arr(d, prim, "targets");
     size_t nv = fm.mesh.vertex_count;
     for (size_t t = 0; t < fm.target_count; t++) {
-        cJSON *tg = gltf_append(d, targets, NULL);
-        gltf_set_num(
+        cJSON *tg = rf__gltf_append(d, targets, NULL);
+        rf__gltf_set_num(
             d, tg, "POSITION",
-            gltf_accessor_f32(d, &fm.targets[t * nv].x, nv, "VEC3", 3, GLTF_ARRAY_BUFFER, 1));
+            rf__gltf_accessor_f32(d, &fm.targets[t * nv].x, nv, "VEC3", 3, GLTF_ARRAY_BUFFER, 1));
     }
     float zero[RF_MAX_FACE_CHANNELS] = {0};
-    gltf_set_floats(d, m, "weights", zero, (int)face->count);
-    cJSON *extras = gltf_set_obj(d, m, "extras");
-    cJSON *tn = gltf_set_arr(d, extras, "targetNames");
+    rf__gltf_set_floats(d, m, "weights", zero, (int)face->count);
+    cJSON *extras = rf__gltf_set_obj(d, m, "extras");
+    cJSON *tn = rf__gltf_set_arr(d, extras, "targetNames");
     for (size_t i = 0; i < face->count; i++)
-        gltf_push_str(d, tn, face->names[i]);
-    cJSON *n = gltf_node(d, "Face", &node);
-    gltf_set_num(d, n, "mesh", mesh);
+        rf__gltf_push_str(d, tn, face->names[i]);
+    cJSON *n = rf__gltf_node(d, "Face", &node);
+    rf__gltf_set_num(d, n, "mesh", mesh);
     if (skin >= 0)
-        gltf_set_num(d, n, "skin", skin);
-    gltf_push_num(d, d->scene_nodes, node);
+        rf__gltf_set_num(d, n, "skin", skin);
+    rf__gltf_push_num(d, d->scene_nodes, node);
     *node_out = node;
 
     /* The weights at the face's own times, or on the grid. */
@@ -237,8 +240,8 @@ static int gltf_face(gltf_doc *d, const rf_export_face *face, rf_vec3 centre, fl
     }
     for (size_t k = 0; k < times->count; k++)
         rf_export_face_sample(face, times->t_us[k], w + k * face->count);
-    gltf_channel(d, node, "weights", gltf_times_input(d, times),
-                 gltf_accessor_f32(d, w, times->count * face->count, "SCALAR", 1, 0, 0));
+    rf__gltf_channel(d, node, "weights", gltf_times_input(d, times),
+                     rf__gltf_accessor_f32(d, w, times->count * face->count, "SCALAR", 1, 0, 0));
     free(w);
 done:
     rf_mannequin_face_dispose(&fm);
@@ -263,21 +266,21 @@ static int gltf_body(gltf_doc *d, const rf_motion *m, size_t k, const rf_export_
 
     /* The joints, under the body's group node. */
     snprintf(name, sizeof name, "Body%zu", k + 1);
-    cJSON *g = gltf_node(d, name, &group);
-    gltf_push_num(d, d->scene_nodes, group);
+    cJSON *g = rf__gltf_node(d, name, &group);
+    rf__gltf_push_num(d, d->scene_nodes, group);
     for (size_t i = 0; i < nb; i++) {
         int idx;
-        cJSON *n = gltf_node(d, rig->bones[i].name, &idx);
+        cJSON *n = rf__gltf_node(d, rig->bones[i].name, &idx);
         if (i == 0)
             first = idx;
         rf_vec3 t = rig->bones[i].offset;
         if (i == 0 && m->count > 0)
             t = rf_vec3_add(t, m->root[0]);
-        gltf_set_floats(d, n, "translation", &t.x, 3);
+        rf__gltf_set_floats(d, n, "translation", &t.x, 3);
     }
     if (d->failed)
         return rf_error_set(RF_ENOMEM, where, 0, 0, "out of memory");
-    gltf_push_num(d, gltf_set_arr(d, g, "children"), first);
+    rf__gltf_push_num(d, rf__gltf_set_arr(d, g, "children"), first);
     for (size_t i = 0; i < nb; i++) {
         cJSON *children = NULL;
         for (size_t c = i + 1; c < nb; c++) {
@@ -285,8 +288,8 @@ static int gltf_body(gltf_doc *d, const rf_motion *m, size_t k, const rf_export_
                 continue;
             if (!children)
                 children =
-                    gltf_set_arr(d, cJSON_GetArrayItem(d->nodes, first + (int)i), "children");
-            gltf_push_num(d, children, first + (int)c);
+                    rf__gltf_set_arr(d, cJSON_GetArrayItem(d->nodes, first + (int)i), "children");
+            rf__gltf_push_num(d, children, first + (int)c);
         }
     }
 
@@ -301,13 +304,14 @@ static int gltf_body(gltf_doc *d, const rf_motion *m, size_t k, const rf_export_
         mt[13] = -rest[i].y;
         mt[14] = -rest[i].z;
     }
-    cJSON *s = gltf_append(d, d->skins, &skin);
-    gltf_set_str(d, s, "name", name);
-    gltf_set_num(d, s, "inverseBindMatrices", gltf_accessor_f32(d, ibm, nb, "MAT4", 16, 0, 0));
-    gltf_set_num(d, s, "skeleton", first);
-    cJSON *joints = gltf_set_arr(d, s, "joints");
+    cJSON *s = rf__gltf_append(d, d->skins, &skin);
+    rf__gltf_set_str(d, s, "name", name);
+    rf__gltf_set_num(d, s, "inverseBindMatrices",
+                     rf__gltf_accessor_f32(d, ibm, nb, "MAT4", 16, 0, 0));
+    rf__gltf_set_num(d, s, "skeleton", first);
+    cJSON *joints = rf__gltf_set_arr(d, s, "joints");
     for (size_t i = 0; i < nb; i++)
-        gltf_push_num(d, joints, first + (int)i);
+        rf__gltf_push_num(d, joints, first + (int)i);
     free(ibm);
 
     /* The mannequin, at the scene root. */
@@ -315,18 +319,18 @@ static int gltf_body(gltf_doc *d, const rf_motion *m, size_t k, const rf_export_
     mo.no_head = face && face->count > 0 && mo.head_bone >= 0;
     if ((err = rf_mannequin_build(&man, rig, &mo)) < 0)
         return err;
-    cJSON *me = gltf_append(d, d->meshes, &mesh);
+    cJSON *me = rf__gltf_append(d, d->meshes, &mesh);
     snprintf(name, sizeof name, "Body%zu_Mannequin", k + 1);
-    gltf_set_str(d, me, "name", name);
-    cJSON *prim = gltf_append(d, gltf_set_arr(d, me, "primitives"), NULL);
+    rf__gltf_set_str(d, me, "name", name);
+    cJSON *prim = rf__gltf_append(d, rf__gltf_set_arr(d, me, "primitives"), NULL);
     err = gltf_primitive(d, prim, &man, 1, 0);
     rf_mannequin_dispose(&man);
     if (err < 0)
         return err;
-    cJSON *mn = gltf_node(d, name, &node);
-    gltf_set_num(d, mn, "mesh", mesh);
-    gltf_set_num(d, mn, "skin", skin);
-    gltf_push_num(d, d->scene_nodes, node);
+    cJSON *mn = rf__gltf_node(d, name, &node);
+    rf__gltf_set_num(d, mn, "mesh", mesh);
+    rf__gltf_set_num(d, mn, "skin", skin);
+    rf__gltf_push_num(d, d->scene_nodes, node);
 
     /* The motion: real sample times, or the grid. */
     err = grid ? gltf_times_grid(&times, grid, where)
@@ -358,13 +362,13 @@ static int gltf_body(gltf_doc *d, const rf_motion *m, size_t k, const rf_export_
         }
     }
     int input = gltf_times_input(d, &times);
-    gltf_channel(d, first, "translation", input,
-                 gltf_accessor_f32(d, root, times.count, "VEC3", 3, 0, 0));
+    rf__gltf_channel(d, first, "translation", input,
+                     rf__gltf_accessor_f32(d, root, times.count, "VEC3", 3, 0, 0));
     for (size_t b = 0; b < nb; b++)
         if (!rig->bones[b].end_site)
-            gltf_channel(
+            rf__gltf_channel(
                 d, first + (int)b, "rotation", input,
-                gltf_accessor_f32(d, rot + b * times.count * 4, times.count, "VEC4", 4, 0, 0));
+                rf__gltf_accessor_f32(d, rot + b * times.count * 4, times.count, "VEC4", 4, 0, 0));
     if (face && face->count > 0) {
         int fnode;
         rf_vec3 centre = mo.head_bone >= 0 ? mo.head_centre : rf_vec3_make(0, 0, 0);
@@ -406,8 +410,8 @@ static int gltf_face_only(gltf_doc *d, const rf_export_face *face, const rf_expo
         memcpy(rot + 4 * k, &q.x, 4 * sizeof(float));
     }
     if (err == 0 && heads > 0)
-        gltf_channel(d, node, "rotation", gltf_times_input(d, &times),
-                     gltf_accessor_f32(d, rot, times.count, "VEC4", 4, 0, 0));
+        rf__gltf_channel(d, node, "rotation", gltf_times_input(d, &times),
+                         rf__gltf_accessor_f32(d, rot, times.count, "VEC4", 4, 0, 0));
     free(rot);
     gltf_times_free(&times);
     return err;
@@ -454,7 +458,7 @@ static int gltf_w_finish(void *impl)
         err = rf_error_set(RF_EINVAL, w->path, 0, 0, "no tracked body and no face in the take");
         goto out;
     }
-    if ((err = gltf_doc_init(&doc, "Reflecta")) < 0)
+    if ((err = rf__gltf_doc_init(&doc, "Reflecta")) < 0)
         goto out;
     gltf_materials(&doc, n > 0, face.count > 0);
     const rf_export_grid *g = opt->fps > 0 ? &grid : NULL;
@@ -474,8 +478,8 @@ static int gltf_w_finish(void *impl)
     if (err == 0 && n == 0)
         err = gltf_face_only(&doc, &face, g, w->path);
     if (err == 0)
-        err = gltf_doc_write(&doc, w->fp, w->format == RF_FMT_GLB, w->path);
-    gltf_doc_dispose(&doc);
+        err = rf__gltf_doc_write(&doc, w->fp, w->format == RF_FMT_GLB, w->path);
+    rf__gltf_doc_dispose(&doc);
 out:
     rf_export_face_dispose(&face);
     return err;

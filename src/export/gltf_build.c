@@ -14,38 +14,38 @@
 
 /* ---- the document ---- */
 
-int gltf_doc_init(gltf_doc *d, const char *generator)
+int rf__gltf_doc_init(gltf_doc *d, const char *generator)
 {
     memset(d, 0, sizeof *d);
     d->root = cJSON_CreateObject();
     if (!d->root)
         return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
-    cJSON *asset = gltf_set_obj(d, d->root, "asset");
-    gltf_set_str(d, asset, "version", "2.0");
-    gltf_set_str(d, asset, "generator", generator);
-    gltf_set_num(d, d->root, "scene", 0);
-    cJSON *scenes = gltf_set_arr(d, d->root, "scenes");
-    cJSON *scene = gltf_append(d, scenes, NULL);
-    d->scene_nodes = gltf_set_arr(d, scene, "nodes");
-    d->nodes = gltf_set_arr(d, d->root, "nodes");
-    d->meshes = gltf_set_arr(d, d->root, "meshes");
-    d->skins = gltf_set_arr(d, d->root, "skins");
-    d->materials = gltf_set_arr(d, d->root, "materials");
-    cJSON *anims = gltf_set_arr(d, d->root, "animations");
-    cJSON *anim = gltf_append(d, anims, NULL);
-    gltf_set_str(d, anim, "name", "Take");
-    d->channels = gltf_set_arr(d, anim, "channels");
-    d->samplers = gltf_set_arr(d, anim, "samplers");
-    d->accessors = gltf_set_arr(d, d->root, "accessors");
-    d->buffer_views = gltf_set_arr(d, d->root, "bufferViews");
+    cJSON *asset = rf__gltf_set_obj(d, d->root, "asset");
+    rf__gltf_set_str(d, asset, "version", "2.0");
+    rf__gltf_set_str(d, asset, "generator", generator);
+    rf__gltf_set_num(d, d->root, "scene", 0);
+    cJSON *scenes = rf__gltf_set_arr(d, d->root, "scenes");
+    cJSON *scene = rf__gltf_append(d, scenes, NULL);
+    d->scene_nodes = rf__gltf_set_arr(d, scene, "nodes");
+    d->nodes = rf__gltf_set_arr(d, d->root, "nodes");
+    d->meshes = rf__gltf_set_arr(d, d->root, "meshes");
+    d->skins = rf__gltf_set_arr(d, d->root, "skins");
+    d->materials = rf__gltf_set_arr(d, d->root, "materials");
+    cJSON *anims = rf__gltf_set_arr(d, d->root, "animations");
+    cJSON *anim = rf__gltf_append(d, anims, NULL);
+    rf__gltf_set_str(d, anim, "name", "Take");
+    d->channels = rf__gltf_set_arr(d, anim, "channels");
+    d->samplers = rf__gltf_set_arr(d, anim, "samplers");
+    d->accessors = rf__gltf_set_arr(d, d->root, "accessors");
+    d->buffer_views = rf__gltf_set_arr(d, d->root, "bufferViews");
     if (d->failed) {
-        gltf_doc_dispose(d);
+        rf__gltf_doc_dispose(d);
         return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
     }
     return 0;
 }
 
-void gltf_doc_dispose(gltf_doc *d)
+void rf__gltf_doc_dispose(gltf_doc *d)
 {
     cJSON_Delete(d->root);
     free(d->bin);
@@ -77,17 +77,17 @@ static void gltf_add(gltf_doc *d, cJSON *arr, cJSON *item)
     }
 }
 
-void gltf_set_num(gltf_doc *d, cJSON *obj, const char *key, double v)
+void rf__gltf_set_num(gltf_doc *d, cJSON *obj, const char *key, double v)
 {
     gltf_put(d, obj, key, cJSON_CreateNumber(v));
 }
 
-void gltf_set_str(gltf_doc *d, cJSON *obj, const char *key, const char *s)
+void rf__gltf_set_str(gltf_doc *d, cJSON *obj, const char *key, const char *s)
 {
     gltf_put(d, obj, key, cJSON_CreateString(s));
 }
 
-void gltf_set_floats(gltf_doc *d, cJSON *obj, const char *key, const float *v, int n)
+void rf__gltf_set_floats(gltf_doc *d, cJSON *obj, const char *key, const float *v, int n)
 {
     cJSON *arr = gltf_check(d, cJSON_CreateArray());
     for (int i = 0; arr && i < n; i++)
@@ -95,31 +95,31 @@ void gltf_set_floats(gltf_doc *d, cJSON *obj, const char *key, const float *v, i
     gltf_put(d, obj, key, arr);
 }
 
-cJSON *gltf_set_obj(gltf_doc *d, cJSON *obj, const char *key)
+cJSON *rf__gltf_set_obj(gltf_doc *d, cJSON *obj, const char *key)
 {
     cJSON *o = cJSON_CreateObject();
     gltf_put(d, obj, key, o);
     return d->failed ? NULL : o;
 }
 
-cJSON *gltf_set_arr(gltf_doc *d, cJSON *obj, const char *key)
+cJSON *rf__gltf_set_arr(gltf_doc *d, cJSON *obj, const char *key)
 {
     cJSON *a = cJSON_CreateArray();
     gltf_put(d, obj, key, a);
     return d->failed ? NULL : a;
 }
 
-void gltf_push_num(gltf_doc *d, cJSON *arr, double v)
+void rf__gltf_push_num(gltf_doc *d, cJSON *arr, double v)
 {
     gltf_add(d, arr, cJSON_CreateNumber(v));
 }
 
-void gltf_push_str(gltf_doc *d, cJSON *arr, const char *s)
+void rf__gltf_push_str(gltf_doc *d, cJSON *arr, const char *s)
 {
     gltf_add(d, arr, cJSON_CreateString(s));
 }
 
-cJSON *gltf_append(gltf_doc *d, cJSON *array, int *index)
+cJSON *rf__gltf_append(gltf_doc *d, cJSON *array, int *index)
 {
     cJSON *o = cJSON_CreateObject();
     int n = array ? cJSON_GetArraySize(array) : 0;
@@ -129,10 +129,10 @@ cJSON *gltf_append(gltf_doc *d, cJSON *array, int *index)
     return d->failed ? NULL : o;
 }
 
-cJSON *gltf_node(gltf_doc *d, const char *name, int *index)
+cJSON *rf__gltf_node(gltf_doc *d, const char *name, int *index)
 {
-    cJSON *n = gltf_append(d, d->nodes, index);
-    gltf_set_str(d, n, "name", name);
+    cJSON *n = rf__gltf_append(d, d->nodes, index);
+    rf__gltf_set_str(d, n, "name", name);
     return n;
 }
 
@@ -175,28 +175,28 @@ static void put_u32(uint8_t *p, uint32_t v)
 static int gltf_view(gltf_doc *d, long offset, size_t size, int target)
 {
     int index;
-    cJSON *v = gltf_append(d, d->buffer_views, &index);
-    gltf_set_num(d, v, "buffer", 0);
-    gltf_set_num(d, v, "byteOffset", (double)offset);
-    gltf_set_num(d, v, "byteLength", (double)size);
+    cJSON *v = rf__gltf_append(d, d->buffer_views, &index);
+    rf__gltf_set_num(d, v, "buffer", 0);
+    rf__gltf_set_num(d, v, "byteOffset", (double)offset);
+    rf__gltf_set_num(d, v, "byteLength", (double)size);
     if (target)
-        gltf_set_num(d, v, "target", target);
+        rf__gltf_set_num(d, v, "target", target);
     return d->failed ? -1 : index;
 }
 
 static int gltf_accessor(gltf_doc *d, int view, int ctype, size_t count, const char *type)
 {
     int index;
-    cJSON *a = gltf_append(d, d->accessors, &index);
-    gltf_set_num(d, a, "bufferView", view);
-    gltf_set_num(d, a, "componentType", ctype);
-    gltf_set_num(d, a, "count", (double)count);
-    gltf_set_str(d, a, "type", type);
+    cJSON *a = rf__gltf_append(d, d->accessors, &index);
+    rf__gltf_set_num(d, a, "bufferView", view);
+    rf__gltf_set_num(d, a, "componentType", ctype);
+    rf__gltf_set_num(d, a, "count", (double)count);
+    rf__gltf_set_str(d, a, "type", type);
     return d->failed ? -1 : index;
 }
 
-int gltf_accessor_f32(gltf_doc *d, const float *v, size_t count, const char *type, int comps,
-                      int target, int bounds)
+int rf__gltf_accessor_f32(gltf_doc *d, const float *v, size_t count, const char *type, int comps,
+                          int target, int bounds)
 {
     size_t n = count * (size_t)comps;
     if (count == 0 || n / (size_t)comps != count || n > SIZE_MAX / 8) {
@@ -227,13 +227,13 @@ int gltf_accessor_f32(gltf_doc *d, const float *v, size_t count, const char *typ
         }
     }
     cJSON *a = cJSON_GetArrayItem(d->accessors, acc);
-    gltf_set_floats(d, a, "min", lo, comps);
-    gltf_set_floats(d, a, "max", hi, comps);
+    rf__gltf_set_floats(d, a, "min", lo, comps);
+    rf__gltf_set_floats(d, a, "max", hi, comps);
     return d->failed ? -1 : acc;
 }
 
-int gltf_accessor_u16(gltf_doc *d, const uint16_t *v, size_t count, const char *type, int comps,
-                      int target)
+int rf__gltf_accessor_u16(gltf_doc *d, const uint16_t *v, size_t count, const char *type, int comps,
+                          int target)
 {
     size_t n = count * (size_t)comps;
     if (count == 0 || n > SIZE_MAX / 4) {
@@ -251,7 +251,7 @@ int gltf_accessor_u16(gltf_doc *d, const uint16_t *v, size_t count, const char *
     return view < 0 ? -1 : gltf_accessor(d, view, GLTF_UNSIGNED_SHORT, count, type);
 }
 
-int gltf_accessor_u32(gltf_doc *d, const uint32_t *v, size_t count, int target)
+int rf__gltf_accessor_u32(gltf_doc *d, const uint32_t *v, size_t count, int target)
 {
     if (count == 0 || count > SIZE_MAX / 8) {
         d->failed = 1;
@@ -266,18 +266,18 @@ int gltf_accessor_u32(gltf_doc *d, const uint32_t *v, size_t count, int target)
     return view < 0 ? -1 : gltf_accessor(d, view, GLTF_UNSIGNED_INT, count, "SCALAR");
 }
 
-void gltf_channel(gltf_doc *d, int node, const char *path, int input, int output)
+void rf__gltf_channel(gltf_doc *d, int node, const char *path, int input, int output)
 {
     int index;
-    cJSON *s = gltf_append(d, d->samplers, &index);
-    gltf_set_num(d, s, "input", input);
-    gltf_set_num(d, s, "output", output);
-    gltf_set_str(d, s, "interpolation", "LINEAR");
-    cJSON *c = gltf_append(d, d->channels, NULL);
-    gltf_set_num(d, c, "sampler", index);
-    cJSON *t = gltf_set_obj(d, c, "target");
-    gltf_set_num(d, t, "node", node);
-    gltf_set_str(d, t, "path", path);
+    cJSON *s = rf__gltf_append(d, d->samplers, &index);
+    rf__gltf_set_num(d, s, "input", input);
+    rf__gltf_set_num(d, s, "output", output);
+    rf__gltf_set_str(d, s, "interpolation", "LINEAR");
+    cJSON *c = rf__gltf_append(d, d->channels, NULL);
+    rf__gltf_set_num(d, c, "sampler", index);
+    cJSON *t = rf__gltf_set_obj(d, c, "target");
+    rf__gltf_set_num(d, t, "node", node);
+    rf__gltf_set_str(d, t, "path", path);
 }
 
 /* ---- output ---- */
@@ -332,16 +332,16 @@ static char *gltf_print(gltf_doc *d, int formatted)
     return text;
 }
 
-int gltf_doc_write(gltf_doc *d, FILE *fp, int binary, const char *where)
+int rf__gltf_doc_write(gltf_doc *d, FILE *fp, int binary, const char *where)
 {
     char *uri = NULL, *json = NULL;
     int err = 0;
     /* The buffer's length is a multiple of 4 (the GLB chunk's padding). */
     if (gltf_reserve(d, 0) < 0 || d->len == 0)
         d->failed = 1;
-    cJSON *buffers = gltf_set_arr(d, d->root, "buffers");
-    cJSON *buf = gltf_append(d, buffers, NULL);
-    gltf_set_num(d, buf, "byteLength", (double)d->len);
+    cJSON *buffers = rf__gltf_set_arr(d, d->root, "buffers");
+    cJSON *buf = rf__gltf_append(d, buffers, NULL);
+    rf__gltf_set_num(d, buf, "byteLength", (double)d->len);
     if (!binary && !d->failed) {
         char *b64 = gltf_base64(d->bin, d->len);
         size_t n = b64 ? strlen(b64) + 64 : 0;
@@ -350,7 +350,7 @@ int gltf_doc_write(gltf_doc *d, FILE *fp, int binary, const char *where)
             snprintf(uri, n, "data:application/octet-stream;base64,%s", b64);
         free(b64);
         if (uri)
-            gltf_set_str(d, buf, "uri", uri);
+            rf__gltf_set_str(d, buf, "uri", uri);
         else
             d->failed = 1;
         free(uri);

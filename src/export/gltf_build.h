@@ -4,7 +4,7 @@
  * .gltf with the buffer embedded. Used by the glTF writer (gltf.c) only.
  *
  * Every helper records an allocation failure in doc->failed and returns
- * -1 (or NULL); the writer checks once, at the end, with gltf_doc_write.
+ * -1 (or NULL); the writer checks once, at the end, with rf__gltf_doc_write.
  */
 #ifndef REFLECTA_GLTF_BUILD_H
 #define REFLECTA_GLTF_BUILD_H
@@ -34,40 +34,40 @@ typedef struct {
 
 /* An empty document: asset (version 2.0, generator), one scene, the
  * arrays above. 0 or RF_ENOMEM. */
-int gltf_doc_init(gltf_doc *d, const char *generator);
-void gltf_doc_dispose(gltf_doc *d);
+int rf__gltf_doc_init(gltf_doc *d, const char *generator);
+void rf__gltf_doc_dispose(gltf_doc *d);
 
 /* Accessors over data copied into the buffer (little-endian, each in a
  * buffer view of its own, 4-byte aligned); target 0 for none. comps is
  * the number of components of type ("SCALAR" 1, "VEC3" 3, "VEC4" 4,
  * "MAT4" 16); bounds 1 adds min and max. Each returns the accessor's
  * index, or -1. */
-int gltf_accessor_f32(gltf_doc *d, const float *v, size_t count, const char *type, int comps,
-                      int target, int bounds);
-int gltf_accessor_u16(gltf_doc *d, const uint16_t *v, size_t count, const char *type, int comps,
-                      int target);
-int gltf_accessor_u32(gltf_doc *d, const uint32_t *v, size_t count, int target);
+int rf__gltf_accessor_f32(gltf_doc *d, const float *v, size_t count, const char *type, int comps,
+                          int target, int bounds);
+int rf__gltf_accessor_u16(gltf_doc *d, const uint16_t *v, size_t count, const char *type, int comps,
+                          int target);
+int rf__gltf_accessor_u32(gltf_doc *d, const uint32_t *v, size_t count, int target);
 
 /* A new node named name appended to nodes; its index in *index. */
-cJSON *gltf_node(gltf_doc *d, const char *name, int *index);
+cJSON *rf__gltf_node(gltf_doc *d, const char *name, int *index);
 /* An object appended to array (meshes, skins, ...); its index in *index. */
-cJSON *gltf_append(gltf_doc *d, cJSON *array, int *index);
+cJSON *rf__gltf_append(gltf_doc *d, cJSON *array, int *index);
 /* Small setters that record failures. */
-void gltf_set_num(gltf_doc *d, cJSON *obj, const char *key, double v);
-void gltf_set_str(gltf_doc *d, cJSON *obj, const char *key, const char *s);
-void gltf_set_floats(gltf_doc *d, cJSON *obj, const char *key, const float *v, int n);
-cJSON *gltf_set_obj(gltf_doc *d, cJSON *obj, const char *key);
-cJSON *gltf_set_arr(gltf_doc *d, cJSON *obj, const char *key);
-void gltf_push_num(gltf_doc *d, cJSON *arr, double v);
-void gltf_push_str(gltf_doc *d, cJSON *arr, const char *s);
+void rf__gltf_set_num(gltf_doc *d, cJSON *obj, const char *key, double v);
+void rf__gltf_set_str(gltf_doc *d, cJSON *obj, const char *key, const char *s);
+void rf__gltf_set_floats(gltf_doc *d, cJSON *obj, const char *key, const float *v, int n);
+cJSON *rf__gltf_set_obj(gltf_doc *d, cJSON *obj, const char *key);
+cJSON *rf__gltf_set_arr(gltf_doc *d, cJSON *obj, const char *key);
+void rf__gltf_push_num(gltf_doc *d, cJSON *arr, double v);
+void rf__gltf_push_str(gltf_doc *d, cJSON *arr, const char *s);
 
 /* One sampler and one channel of the animation: node's path ("rotation",
  * "translation", "weights") from accessors input (times) and output. */
-void gltf_channel(gltf_doc *d, int node, const char *path, int input, int output);
+void rf__gltf_channel(gltf_doc *d, int node, const char *path, int input, int output);
 
 /* Writes the document to fp: GLB when binary, else JSON with the buffer
  * as a base64 data URI. 0, RF_ENOMEM (a failure recorded while building)
  * or RF_EIO; where names the output. */
-int gltf_doc_write(gltf_doc *d, FILE *fp, int binary, const char *where);
+int rf__gltf_doc_write(gltf_doc *d, FILE *fp, int binary, const char *where);
 
 #endif

@@ -676,7 +676,7 @@ int rf_chain_parse(rf_chain **out, const char *spec, const rf_take_meta *meta)
         c->period_us = 1;
     c->face_channels = meta->face_channel_count;
     if ((err = parse_into(c, spec ? spec : "", spec ? spec : "", 0)) < 0 ||
-        (err = chain_alloc_states(c)) < 0) {
+        (err = rf__chain_alloc_states(c)) < 0) {
         rf_chain_free(c);
         return err;
     }

@@ -185,24 +185,24 @@ static inline void *stage_face_prim(filter_stage *s, size_t i)
 }
 
 /* filter_stage.c */
-size_t stage_prim_size(filter_kind kind);
+size_t rf__stage_prim_size(filter_kind kind);
 /* Resets the primitive state of a stage for body slot b (all joints). */
-void stage_reset_body(rf_chain *c, filter_stage *s, int b);
-void stage_reset_face(filter_stage *s);
+void rf__stage_reset_body(rf_chain *c, filter_stage *s, int b);
+void rf__stage_reset_face(filter_stage *s);
 /* Runs stage s over body (slot b) at time t. */
-void stage_apply_body(rf_chain *c, filter_stage *s, int b, rf_body *body, int64_t t);
-void stage_apply_face(rf_chain *c, filter_stage *s, rf_face *face, size_t channels);
+void rf__stage_apply_body(rf_chain *c, filter_stage *s, int b, rf_body *body, int64_t t);
+void rf__stage_apply_face(rf_chain *c, filter_stage *s, rf_face *face, size_t channels);
 
 /* filter_run.c */
 /* Allocates the state of every stage and the guard (after parsing). */
-int chain_alloc_states(rf_chain *c);
+int rf__chain_alloc_states(rf_chain *c);
 /* Runs stages [first, end) over one frame, with the guard. */
-void chain_frame(rf_chain *c, rf_frame *frame, size_t first, size_t end);
+void rf__chain_frame(rf_chain *c, rf_frame *frame, size_t first, size_t end);
 /* Forgets every body slot and the stream time (not the statistics). */
-void chain_forget(rf_chain *c);
+void rf__chain_forget(rf_chain *c);
 
 /* filter_offline.c */
-int offline_apply(rf_chain *c, const filter_stage *s, rf_take *take);
+int rf__offline_apply(rf_chain *c, const filter_stage *s, rf_take *take);
 
 /* One body's samples in a take: frame index and body slot, per step. */
 typedef struct {

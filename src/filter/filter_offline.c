@@ -677,7 +677,7 @@ static int offline_face(rf_chain *c, const filter_stage *s, rf_take *take, off_w
     return 0;
 }
 
-int offline_apply(rf_chain *c, const filter_stage *s, rf_take *take)
+int rf__offline_apply(rf_chain *c, const filter_stage *s, rf_take *take)
 {
     off_work w;
     memset(&w, 0, sizeof w);
@@ -759,11 +759,11 @@ int rf_chain_apply_take(rf_chain *c, rf_take *take)
         /* The causal stages before this point, frame by frame; the first
          * run also repairs bad values and timestamps for the rest. */
         if (i > first || first == 0) {
-            chain_forget(c);
+            rf__chain_forget(c);
             for (size_t f = 0; f < take->count; f++)
-                chain_frame(c, &take->frames[f], first, i);
+                rf__chain_frame(c, &take->frames[f], first, i);
         }
-        if (i < c->stage_count && (err = offline_apply(c, &c->stages[i], take)) < 0)
+        if (i < c->stage_count && (err = rf__offline_apply(c, &c->stages[i], take)) < 0)
             return err;
         first = i + 1;
     }

@@ -13,7 +13,7 @@
 
 /* ==== state ==== */
 
-int chain_alloc_states(rf_chain *c)
+int rf__chain_alloc_states(rf_chain *c)
 {
     size_t jc = c->joint_count;
     c->guard = calloc((size_t)RF_MAX_BODIES * jc, sizeof *c->guard);
@@ -22,7 +22,7 @@ int chain_alloc_states(rf_chain *c)
     for (size_t i = 0; i < c->stage_count; i++) {
         filter_stage *s = &c->stages[i];
         s->period_s = (float)((double)c->period_us / 1e6);
-        s->prim_size = stage_prim_size(s->kind);
+        s->prim_size = rf__stage_prim_size(s->kind);
         if (!s->prim_size)
             continue;
         s->prim = calloc((size_t)RF_MAX_BODIES * jc * 2, s->prim_size);
@@ -62,7 +62,7 @@ size_t rf_chain_stage_count(const rf_chain *c)
     return c->stage_count;
 }
 
-void chain_forget(rf_chain *c)
+void rf__chain_forget(rf_chain *c)
 {
     memset(c->slots, 0, sizeof c->slots);
     c->have_t = 0;
@@ -70,12 +70,12 @@ void chain_forget(rf_chain *c)
     c->frame_no = 0;
     for (size_t i = 0; i < c->stage_count; i++)
         if (c->stages[i].prim_size)
-            stage_reset_face(&c->stages[i]);
+            rf__stage_reset_face(&c->stages[i]);
 }
 
 void rf_chain_reset(rf_chain *c)
 {
-    chain_forget(c);
+    rf__chain_forget(c);
 }
 
 void rf_chain_stats_get(const rf_chain *c, rf_chain_stats *out)
@@ -110,7 +110,7 @@ static int chain_slot(rf_chain *c, uint64_t id, size_t first, size_t end)
     memset(c->guard + (size_t)pick * c->joint_count, 0, c->joint_count * sizeof *c->guard);
     for (size_t i = first; i < end; i++)
         if (c->stages[i].prim_size)
-            stage_reset_body(c, &c->stages[i], pick);
+            rf__stage_reset_body(c, &c->stages[i], pick);
     return pick;
 }
 
@@ -164,7 +164,7 @@ static void chain_remember(rf_chain *c, int b, const rf_body *body)
     }
 }
 
-void chain_frame(rf_chain *c, rf_frame *frame, size_t first, size_t end)
+void rf__chain_frame(rf_chain *c, rf_frame *frame, size_t first, size_t end)
 {
     /* Later runs over a take (after an offline stage) are not counted again. */
     int count = first == 0;
@@ -196,14 +196,14 @@ void chain_frame(rf_chain *c, rf_frame *frame, size_t first, size_t end)
             chain_guard(c, b, body, count);
             for (size_t i = first; i < end; i++)
                 if (c->stages[i].kind != FK_OFFLINE)
-                    stage_apply_body(c, &c->stages[i], b, body, frame->t_us);
+                    rf__stage_apply_body(c, &c->stages[i], b, body, frame->t_us);
             chain_remember(c, b, body);
         }
     }
     if (frame->flags & RF_FRAME_FACE) {
         for (size_t i = first; i < end; i++)
             if (c->stages[i].kind != FK_OFFLINE && (c->stages[i].on & ON_FACE))
-                stage_apply_face(c, &c->stages[i], &frame->face, c->face_channels);
+                rf__stage_apply_face(c, &c->stages[i], &frame->face, c->face_channels);
     }
 }
 
@@ -212,6 +212,6 @@ int rf_chain_apply(rf_chain *c, rf_frame *frame)
     if (c->needs_take)
         return rf_error_set(RF_EUNSUP, ERR_WHERE, 0, 0,
                             "'%s' holds an offline stage: it needs the whole take", c->spec);
-    chain_frame(c, frame, 0, c->stage_count);
+    rf__chain_frame(c, frame, 0, c->stage_count);
     return 0;
 }

@@ -11,7 +11,7 @@
 
 /* ==== primitives by kind ==== */
 
-size_t stage_prim_size(filter_kind kind)
+size_t rf__stage_prim_size(filter_kind kind)
 {
     switch (kind) {
     case FK_AVERAGE:
@@ -319,7 +319,7 @@ static rf_quat prim_quat(const filter_stage *s, void *prim, rf_quat q, float dt,
     }
 }
 
-void stage_reset_body(rf_chain *c, filter_stage *s, int b)
+void rf__stage_reset_body(rf_chain *c, filter_stage *s, int b)
 {
     size_t jc = c->joint_count;
     for (size_t j = 0; j < jc; j++) {
@@ -329,7 +329,7 @@ void stage_reset_body(rf_chain *c, filter_stage *s, int b)
     }
 }
 
-void stage_reset_face(filter_stage *s)
+void rf__stage_reset_face(filter_stage *s)
 {
     for (size_t i = 0; i < RF_MAX_FACE_CHANNELS + 2; i++)
         prim_init(s, stage_face_prim(s, i), i == RF_MAX_FACE_CHANNELS + 1);
@@ -610,7 +610,7 @@ static void stage_fill_body(rf_chain *c, filter_stage *s, int b, rf_body *body, 
     }
 }
 
-void stage_apply_body(rf_chain *c, filter_stage *s, int b, rf_body *body, int64_t t)
+void rf__stage_apply_body(rf_chain *c, filter_stage *s, int b, rf_body *body, int64_t t)
 {
     switch (s->kind) {
     case FK_OUTLIER:
@@ -630,7 +630,7 @@ void stage_apply_body(rf_chain *c, filter_stage *s, int b, rf_body *body, int64_
 
 /* ==== faces ==== */
 
-void stage_apply_face(rf_chain *c, filter_stage *s, rf_face *face, size_t channels)
+void rf__stage_apply_face(rf_chain *c, filter_stage *s, rf_face *face, size_t channels)
 {
     int64_t t = face->t_us;
     if (!s->prim_size || s->kind == FK_OUTLIER || s->kind == FK_FILL)

@@ -87,7 +87,7 @@ static int kcsv_field(kcsv_reader *r, int *term)
 /* The current field, printable (garbage bytes as \xNN), shortened. */
 static const char *kcsv_field_shown(const kcsv_reader *r, char *out, size_t size)
 {
-    return textin_shown(r->fld, r->fld_len, out, size);
+    return rf__textin_shown(r->fld, r->fld_len, out, size);
 }
 
 /* Parses the current field as the timestamp: a decimal int64. */
@@ -128,7 +128,7 @@ static int kcsv_parse_coord(kcsv_reader *r, int j, int axis, float *out)
 {
     char shown[160];
     const char *name = rf_kinect_joint_name(j);
-    switch (textin_float(r->fld, r->fld_len, out)) {
+    switch (rf__textin_float(r->fld, r->fld_len, out)) {
     case TEXTIN_NUMBER:
         return 0;
     case TEXTIN_NOT_FINITE:
@@ -243,7 +243,7 @@ static int kcsv_read_frame(void *impl, rf_frame *frame, rf_reader_stats *stats)
 static int kcsv_next(void *impl, rf_frame *frame, rf_reader_stats *stats)
 {
     kcsv_reader *r = impl;
-    return textin_next(&r->in, kcsv_read_frame, r, frame, stats);
+    return rf__textin_next(&r->in, kcsv_read_frame, r, frame, stats);
 }
 
 static void kcsv_reader_free(void *impl)
@@ -251,7 +251,7 @@ static void kcsv_reader_free(void *impl)
     kcsv_reader *r = impl;
     if (!r)
         return;
-    textin_dispose(&r->in);
+    rf__textin_dispose(&r->in);
     free(r);
 }
 
@@ -267,7 +267,7 @@ int rf_kcsv_reader_open(rf_reader *r, FILE *fp, const char *path)
         fclose(fp);
         return rf_error_set(RF_ENOMEM, path, 0, 0, "out of memory");
     }
-    if ((err = textin_init(&k->in, fp, path)) < 0)
+    if ((err = rf__textin_init(&k->in, fp, path)) < 0)
         goto done;
     /* The first timestamp is the clock origin: read it now, so the
      * metadata is complete when the opener returns. */

@@ -16,6 +16,13 @@
 #include "io_impl.h"
 #include "legacy.pb-c.h"
 
+typedef Reflecta__Legacy__Vector3 lg_vec3;
+typedef Reflecta__Legacy__Quaternion lg_quat;
+typedef Reflecta__Legacy__TransformTime lg_transform;
+typedef Reflecta__Legacy__MoCapBodyFrame lg_body;
+typedef Reflecta__Legacy__MoCapFaceFrame lg_face;
+typedef Reflecta__Legacy__MoCapData lg_data;
+
 /* Larger files are not legacy takes: the original held a take in memory. */
 #define LEGACY_MAX_FILE ((size_t)1 << 30)
 /* The original recorded at the sensor's rate. */
@@ -29,7 +36,7 @@
  * ====================================================================== */
 
 typedef struct {
-    MoCapData *msg;
+    lg_data *msg;
     char path[1024];
     int64_t *body_t; /* timestamp of each body frame, us */
     int64_t *face_t; /* timestamp of each face frame, us */
@@ -41,7 +48,7 @@ static void legacy_reader_free(void *impl)
     legacy_reader *lr = impl;
     if (!lr)
         return;
-    mo_cap_data__free_unpacked(lr->msg, NULL);
+    reflecta__legacy__mo_cap_data__free_unpacked(lr->msg, NULL);
     free(lr->body_t);
     free(lr->face_t);
     free(lr);
@@ -83,31 +90,31 @@ static int legacy_read_all(FILE *fp, const char *path, uint8_t **out, size_t *le
     return 0;
 }
 
-static int vec_is_zero(const Vector3 *v)
+static int vec_is_zero(const lg_vec3 *v)
 {
     return !v || (v->x == 0.0f && v->y == 0.0f && v->z == 0.0f);
 }
 
-static int quat_is_zero(const Quaternion *q)
+static int quat_is_zero(const lg_quat *q)
 {
     return !q || (q->x == 0.0f && q->y == 0.0f && q->z == 0.0f && q->w == 0.0f);
 }
 
 /* An absent or all-zero transform: the original's "not tracked". */
-static int transform_is_zero(const TransformTime *t)
+static int transform_is_zero(const lg_transform *t)
 {
     return !t || (vec_is_zero(t->position) && quat_is_zero(t->rotation) && t->time == 0.0f);
 }
 
-static rf_vec3 vec_of(const Vector3 *v)
+static rf_vec3 vec_of(const lg_vec3 *v)
 {
     return v ? rf_vec3_make(v->x, v->y, v->z) : rf_vec3_make(0, 0, 0);
 }
 
 /* The orientation of t, 0 when it has none (zero or not finite). */
-static int rot_of(const TransformTime *t, rf_quat *out)
+static int rot_of(const lg_transform *t, rf_quat *out)
 {
-    const Quaternion *q = t->rotation;
+    const lg_quat *q = t->rotation;
     if (quat_is_zero(q))
         return 0;
     rf_quat r = rf_quat_make(q->x, q->y, q->z, q->w);
@@ -130,21 +137,21 @@ static int time_us(float seconds, int64_t *out)
 /* Computes every frame's timestamp and checks the counts. */
 static int legacy_index(legacy_reader *lr)
 {
-    const MoCapData *m = lr->msg;
+    const lg_data *m = lr->msg;
     int64_t carry = 0;
     lr->body_t = malloc((m->n_bodyframes + 1) * sizeof *lr->body_t);
     lr->face_t = malloc((m->n_faceframes + 1) * sizeof *lr->face_t);
     if (!lr->body_t || !lr->face_t)
         return rf_error_set(RF_ENOMEM, lr->path, 0, 0, "out of memory");
     for (size_t i = 0; i < m->n_bodyframes; i++) {
-        const MoCapBodyFrame *bf = m->bodyframes[i];
+        const lg_body *bf = m->bodyframes[i];
         int64_t t = INT64_MIN;
         if (bf->n_skeletontransforms > RF_KINECT_JOINTS)
             return rf_error_set(RF_EPARSE, lr->path, 0, 0,
                                 "body frame %zu has %zu transforms, at most %d", i,
                                 bf->n_skeletontransforms, RF_KINECT_JOINTS);
         for (size_t j = 0; j < bf->n_skeletontransforms; j++) {
-            const TransformTime *tt = bf->skeletontransforms[j];
+            const lg_transform *tt = bf->skeletontransforms[j];
             int64_t tj;
             if (transform_is_zero(tt))
                 continue;
@@ -162,8 +169,8 @@ static int legacy_index(legacy_reader *lr)
     }
     carry = 0;
     for (size_t i = 0; i < m->n_faceframes; i++) {
-        const MoCapFaceFrame *ff = m->faceframes[i];
-        const TransformTime *tt = ff->facetransform;
+        const lg_face *ff = m->faceframes[i];
+        const lg_transform *tt = ff->facetransform;
         if (ff->n_expressionweights != RF_KINECT_FACE_UNITS)
             return rf_error_set(RF_EPARSE, lr->path, 0, 0,
                                 "face frame %zu has %zu expression weights, expected %d", i,
@@ -178,13 +185,13 @@ static int legacy_index(legacy_reader *lr)
     return 0;
 }
 
-static void legacy_body_frame(const MoCapBodyFrame *bf, int64_t t, rf_frame *frame)
+static void legacy_body_frame(const lg_body *bf, int64_t t, rf_frame *frame)
 {
     rf_body *b = NULL;
     frame->t_us = t;
     frame->flags = RF_FRAME_BODY;
     for (size_t j = 0; j < bf->n_skeletontransforms; j++) {
-        const TransformTime *tt = bf->skeletontransforms[j];
+        const lg_transform *tt = bf->skeletontransforms[j];
         if (transform_is_zero(tt))
             continue;
         if (!b && !(b = rf_frame_add_body(frame, 0)))
@@ -197,9 +204,9 @@ static void legacy_body_frame(const MoCapBodyFrame *bf, int64_t t, rf_frame *fra
     }
 }
 
-static void legacy_face_frame(const MoCapFaceFrame *ff, int64_t t, rf_frame *frame)
+static void legacy_face_frame(const lg_face *ff, int64_t t, rf_frame *frame)
 {
-    const TransformTime *tt = ff->facetransform;
+    const lg_transform *tt = ff->facetransform;
     frame->t_us = t;
     frame->flags = RF_FRAME_FACE;
     frame->face.t_us = t;
@@ -214,7 +221,7 @@ static void legacy_face_frame(const MoCapFaceFrame *ff, int64_t t, rf_frame *fra
 static int legacy_reader_next(void *impl, rf_frame *frame, rf_reader_stats *stats)
 {
     legacy_reader *lr = impl;
-    const MoCapData *m = lr->msg;
+    const lg_data *m = lr->msg;
     int body = lr->bi < m->n_bodyframes, face = lr->fi < m->n_faceframes;
     (void)stats;
     if (frame->joint_count_ < RF_KINECT_JOINTS)
@@ -254,7 +261,7 @@ int rf_legacy_reader_open(rf_reader *r, FILE *fp, const char *path)
     fclose(fp);
     if (err < 0)
         goto fail;
-    lr->msg = mo_cap_data__unpack(NULL, len, data);
+    lr->msg = reflecta__legacy__mo_cap_data__unpack(NULL, len, data);
     free(data);
     if (!lr->msg) {
         err =
@@ -294,15 +301,15 @@ fail:
 typedef struct {
     rf_writer *w;
     /* One body frame and one face frame of scratch, reused. */
-    MoCapBodyFrame body;
-    TransformTime *tt_ptrs[RF_KINECT_JOINTS];
-    TransformTime tt[RF_KINECT_JOINTS];
-    Vector3 pos[RF_KINECT_JOINTS], scale[RF_KINECT_JOINTS];
-    Quaternion rot[RF_KINECT_JOINTS];
-    MoCapFaceFrame face;
-    TransformTime face_tt;
-    Vector3 face_pos, face_scale;
-    Quaternion face_rot;
+    lg_body body;
+    lg_transform *tt_ptrs[RF_KINECT_JOINTS];
+    lg_transform tt[RF_KINECT_JOINTS];
+    lg_vec3 pos[RF_KINECT_JOINTS], scale[RF_KINECT_JOINTS];
+    lg_quat rot[RF_KINECT_JOINTS];
+    lg_face face;
+    lg_transform face_tt;
+    lg_vec3 face_pos, face_scale;
+    lg_quat face_rot;
     float weights[RF_KINECT_FACE_UNITS];
     uint8_t *rec; /* one packed record */
     size_t rec_cap;
@@ -321,9 +328,9 @@ static void legacy_writer_free(void *impl)
 }
 
 /* Sets a field only when non-zero, as the original's serializer did. */
-static void set_vec(Vector3 *v, rf_vec3 a)
+static void set_vec(lg_vec3 *v, rf_vec3 a)
 {
-    vector3__init(v);
+    reflecta__legacy__vector3__init(v);
     v->has_x = a.x != 0.0f;
     v->x = a.x;
     v->has_y = a.y != 0.0f;
@@ -332,9 +339,9 @@ static void set_vec(Vector3 *v, rf_vec3 a)
     v->z = a.z;
 }
 
-static void set_quat(Quaternion *q, rf_quat a)
+static void set_quat(lg_quat *q, rf_quat a)
 {
-    quaternion__init(q);
+    reflecta__legacy__quaternion__init(q);
     q->has_x = a.x != 0.0f;
     q->x = a.x;
     q->has_y = a.y != 0.0f;
@@ -345,10 +352,9 @@ static void set_quat(Quaternion *q, rf_quat a)
     q->w = a.w;
 }
 
-static void set_transform(TransformTime *t, Vector3 *pos, Quaternion *rot, Vector3 *scale,
-                          float time)
+static void set_transform(lg_transform *t, lg_vec3 *pos, lg_quat *rot, lg_vec3 *scale, float time)
 {
-    transform_time__init(t);
+    reflecta__legacy__transform_time__init(t);
     t->position = pos;
     t->rotation = rot;
     t->scale = scale;
@@ -485,12 +491,12 @@ int rf_legacy_writer_open(rf_writer *w)
     if (!(lw = calloc(1, sizeof *lw)))
         return rf_error_set(RF_ENOMEM, w->path, 0, 0, "out of memory");
     lw->w = w;
-    mo_cap_body_frame__init(&lw->body);
+    reflecta__legacy__mo_cap_body_frame__init(&lw->body);
     for (size_t j = 0; j < RF_KINECT_JOINTS; j++)
         lw->tt_ptrs[j] = &lw->tt[j];
     lw->body.n_skeletontransforms = RF_KINECT_JOINTS;
     lw->body.skeletontransforms = lw->tt_ptrs;
-    mo_cap_face_frame__init(&lw->face);
+    reflecta__legacy__mo_cap_face_frame__init(&lw->face);
     lw->face.facetransform = &lw->face_tt;
     lw->face.n_expressionweights = RF_KINECT_FACE_UNITS;
     lw->face.expressionweights = lw->weights;

@@ -406,7 +406,7 @@ static int llf_read_frame(void *impl, rf_frame *frame, rf_reader_stats *stats)
 static int llf_next(void *impl, rf_frame *frame, rf_reader_stats *stats)
 {
     llf_reader *r = impl;
-    return textin_next(&r->in, llf_read_frame, r, frame, stats);
+    return rf__textin_next(&r->in, llf_read_frame, r, frame, stats);
 }
 
 static void llf_free(void *impl)
@@ -414,7 +414,7 @@ static void llf_free(void *impl)
     llf_reader *r = impl;
     if (!r)
         return;
-    textin_dispose(&r->in);
+    rf__textin_dispose(&r->in);
     free(r);
 }
 
@@ -469,7 +469,7 @@ int rf_llf_reader_open(rf_reader *r, FILE *fp, const char *path)
         fclose(fp);
         return rf_error_set(RF_ENOMEM, path, 0, 0, "out of memory");
     }
-    if ((err = textin_init(&k->in, fp, path)) < 0)
+    if ((err = rf__textin_init(&k->in, fp, path)) < 0)
         goto done;
     rf_take_meta_init_kinect(&r->meta);
     rf_take_meta_set_face(&r->meta, RF_FACE_ARKIT52);
@@ -484,7 +484,7 @@ int rf_llf_reader_open(rf_reader *r, FILE *fp, const char *path)
     if ((err = llf_header(k, &unknown, &missing)) < 0 || (err = llf_scan(k, &first, &rows)) < 0)
         goto done;
     /* Back to the first row for streaming. */
-    if (textin_rewind(&k->in) < 0) {
+    if (rf__textin_rewind(&k->in) < 0) {
         err = rf_error_set(RF_EIO, path, 0, 0, "cannot rewind (the reader makes two passes)");
         goto done;
     }

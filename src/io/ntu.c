@@ -80,7 +80,7 @@ static int ntu_token(ntu_reader *r)
 /* The current token, printable (garbage bytes as \xNN), shortened. */
 static const char *ntu_token_shown(const ntu_reader *r, char *out, size_t size)
 {
-    return textin_shown(r->tok, r->tok_len, out, size);
+    return rf__textin_shown(r->tok, r->tok_len, out, size);
 }
 
 /* ---- fields ---- */
@@ -172,7 +172,7 @@ static int ntu_float(ntu_reader *r, ntu_what w, float *out)
     int err;
     if ((err = ntu_need(r, w)) < 0)
         return err;
-    int kind = textin_float(r->tok, r->tok_len, out);
+    int kind = rf__textin_float(r->tok, r->tok_len, out);
     if (kind == TEXTIN_NUMBER)
         return 0;
     ntu_describe(r, w, what, sizeof what);
@@ -313,7 +313,7 @@ static int ntu_read_frame(void *impl, rf_frame *frame, rf_reader_stats *stats)
 static int ntu_next(void *impl, rf_frame *frame, rf_reader_stats *stats)
 {
     ntu_reader *r = impl;
-    return textin_next(&r->in, ntu_read_frame, r, frame, stats);
+    return rf__textin_next(&r->in, ntu_read_frame, r, frame, stats);
 }
 
 static void ntu_free(void *impl)
@@ -321,7 +321,7 @@ static void ntu_free(void *impl)
     ntu_reader *r = impl;
     if (!r)
         return;
-    textin_dispose(&r->in);
+    rf__textin_dispose(&r->in);
     free(r);
 }
 
@@ -338,7 +338,7 @@ int rf_ntu_reader_open(rf_reader *r, FILE *fp, const char *path)
         return rf_error_set(RF_ENOMEM, path, 0, 0, "out of memory");
     }
     n->end_line = n->end_col = 1;
-    if ((err = textin_init(&n->in, fp, path)) < 0)
+    if ((err = rf__textin_init(&n->in, fp, path)) < 0)
         goto done;
     ntu_what w = {"framecount", -1, -1};
     if ((err = ntu_uint(n, w, UINT64_MAX, &n->frame_count)) < 0)

@@ -8,7 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-int textin_init(textin *in, FILE *fp, const char *path)
+int rf__textin_init(textin *in, FILE *fp, const char *path)
 {
     memset(in, 0, sizeof *in);
     in->fp = fp;
@@ -20,7 +20,7 @@ int textin_init(textin *in, FILE *fp, const char *path)
     return 0;
 }
 
-void textin_dispose(textin *in)
+void rf__textin_dispose(textin *in)
 {
     if (in->fp)
         fclose(in->fp);
@@ -32,14 +32,14 @@ void textin_dispose(textin *in)
     in->path = NULL;
 }
 
-int textin_refill(textin *in)
+int rf__textin_refill(textin *in)
 {
     in->pos = 0;
     in->len = fread(in->buf, 1, sizeof in->buf, in->fp);
     return in->len == 0 ? EOF : in->buf[0];
 }
 
-int textin_rewind(textin *in)
+int rf__textin_rewind(textin *in)
 {
     if (fseek(in->fp, 0, SEEK_SET) != 0)
         return -1;
@@ -50,8 +50,8 @@ int textin_rewind(textin *in)
     return 0;
 }
 
-int textin_next(textin *in, textin_read_fn read_frame, void *impl, rf_frame *frame,
-                rf_reader_stats *stats)
+int rf__textin_next(textin *in, textin_read_fn read_frame, void *impl, rf_frame *frame,
+                    rf_reader_stats *stats)
 {
     if (in->failed)
         return in->failed;
@@ -68,7 +68,7 @@ int textin_next(textin *in, textin_read_fn read_frame, void *impl, rf_frame *fra
     return rc;
 }
 
-const char *textin_shown(const char *s, size_t n, char *out, size_t size)
+const char *rf__textin_shown(const char *s, size_t n, char *out, size_t size)
 {
     size_t o = 0;
     for (size_t i = 0; i < n && o + 8 < size; i++) {
@@ -87,7 +87,7 @@ const char *textin_shown(const char *s, size_t n, char *out, size_t size)
     return out;
 }
 
-int textin_is_decimal(const char *s, size_t n)
+int rf__textin_is_decimal(const char *s, size_t n)
 {
     size_t i = 0, digits = 0, exp_digits = 0;
     if (i < n && (s[i] == '+' || s[i] == '-'))
@@ -111,12 +111,12 @@ int textin_is_decimal(const char *s, size_t n)
     return i == n;
 }
 
-int textin_float(const char *s, size_t n, float *out)
+int rf__textin_float(const char *s, size_t n, float *out)
 {
     char *end = NULL;
     float v = strtof(s, &end);
     /* strtof alone would take hex floats, "nan" and "inf" too. */
-    if (!textin_is_decimal(s, n))
+    if (!rf__textin_is_decimal(s, n))
         return n > 0 && end == s + n && !isfinite(v) ? TEXTIN_NOT_FINITE : TEXTIN_NOT_NUMBER;
     if (end != s + n || !isfinite(v))
         return TEXTIN_OUT_OF_RANGE;

@@ -34,21 +34,21 @@ typedef struct {
 
 /*
  * Starts reading fp from its first byte at line 1, column 1. The textin
- * takes fp over: textin_dispose closes it, also after this fails. path
+ * takes fp over: rf__textin_dispose closes it, also after this fails. path
  * (not NULL) is copied for messages. 0, or RF_ENOMEM with the error set.
  */
-int textin_init(textin *in, FILE *fp, const char *path);
-/* Closes the file and frees what textin_init allocated. */
-void textin_dispose(textin *in);
+int rf__textin_init(textin *in, FILE *fp, const char *path);
+/* Closes the file and frees what rf__textin_init allocated. */
+void rf__textin_dispose(textin *in);
 
 /* Refills the buffer; the next byte, or EOF at the end or on a read error
  * (ferror(in->fp) tells them apart). Use textin_peek. */
-int textin_refill(textin *in);
+int rf__textin_refill(textin *in);
 
 /* The next byte without consuming it, or EOF. */
 static inline int textin_peek(textin *in)
 {
-    return in->pos == in->len ? textin_refill(in) : in->buf[in->pos];
+    return in->pos == in->len ? rf__textin_refill(in) : in->buf[in->pos];
 }
 
 /* Consumes the byte c that textin_peek returned, moving the position. */
@@ -75,9 +75,9 @@ static inline int textin_getc(textin *in)
 
 /* Back to the first byte (line 1, column 1, offset 0), for readers that
  * make two passes. 0, or -1 when the file cannot seek (nothing set). */
-int textin_rewind(textin *in);
+int rf__textin_rewind(textin *in);
 
-/* A frame reader run by textin_next: 1 frame, 0 end, <0 error. */
+/* A frame reader run by rf__textin_next: 1 frame, 0 end, <0 error. */
 typedef int (*textin_read_fn)(void *impl, rf_frame *frame, rf_reader_stats *stats);
 
 /*
@@ -85,17 +85,17 @@ typedef int (*textin_read_fn)(void *impl, rf_frame *frame, rf_reader_stats *stat
  * error again; once at the end, 0; otherwise read_frame(impl, frame,
  * stats) in the C locale, then stats->bytes is the bytes consumed.
  */
-int textin_next(textin *in, textin_read_fn read_frame, void *impl, rf_frame *frame,
-                rf_reader_stats *stats);
+int rf__textin_next(textin *in, textin_read_fn read_frame, void *impl, rf_frame *frame,
+                    rf_reader_stats *stats);
 
 /* s[0..n) printable for a message (other bytes as \xNN), cut after 32
  * bytes with "...", in out (size at least 16). Returns out. */
-const char *textin_shown(const char *s, size_t n, char *out, size_t size);
+const char *rf__textin_shown(const char *s, size_t n, char *out, size_t size);
 
 /* 1 when s[0..n) is a plain decimal number: [+-]digits[.digits][e[+-]digits]. */
-int textin_is_decimal(const char *s, size_t n);
+int rf__textin_is_decimal(const char *s, size_t n);
 
-/* What textin_float found. */
+/* What rf__textin_float found. */
 enum {
     TEXTIN_NUMBER = 0,   /* a finite decimal that fits a float: *out is set */
     TEXTIN_NOT_NUMBER,   /* not a plain decimal number */
@@ -105,10 +105,10 @@ enum {
 
 /*
  * Parses s[0..n) (NUL-terminated at n) as a finite float written as a
- * plain decimal; run it in the C locale (inside textin_next). Returns one
+ * plain decimal; run it in the C locale (inside rf__textin_next). Returns one
  * of TEXTIN_*, the reader names the field in its message; *out is set
  * only for TEXTIN_NUMBER.
  */
-int textin_float(const char *s, size_t n, float *out);
+int rf__textin_float(const char *s, size_t n, float *out);
 
 #endif

@@ -57,7 +57,7 @@ static void *y4m_main(void *arg)
         while (!w->box.full && !w->quit)
             pthread_cond_wait(&w->cond, &w->lock);
         rf_image_header h;
-        if (!image_box_take(&w->box, &work, &work_cap, &h, NULL))
+        if (!rf__image_box_take(&w->box, &work, &work_cap, &h, NULL))
             break; /* quit, nothing waiting */
         pthread_mutex_unlock(&w->lock);
         int ok = 1;
@@ -96,7 +96,7 @@ static void *y4m_main(void *arg)
     return NULL;
 }
 
-int y4m_open(y4m_writer *w, const char *path, float fps)
+int rf__y4m_open(y4m_writer *w, const char *path, float fps)
 {
     memset(w, 0, sizeof *w);
     w->fp = fopen(path, "wb");
@@ -116,18 +116,18 @@ int y4m_open(y4m_writer *w, const char *path, float fps)
 }
 
 /* Hands an image to the writer; replaces (and counts) one still waiting. */
-void y4m_offer(y4m_writer *w, const rf_image_header *h, const uint8_t *px, size_t len)
+void rf__y4m_offer(y4m_writer *w, const rf_image_header *h, const uint8_t *px, size_t len)
 {
     if (!w->running)
         return;
     pthread_mutex_lock(&w->lock);
-    w->dropped += image_box_put(&w->box, h, px, len);
+    w->dropped += rf__image_box_put(&w->box, h, px, len);
     if (w->box.full)
         pthread_cond_signal(&w->cond);
     pthread_mutex_unlock(&w->lock);
 }
 
-void y4m_close(y4m_writer *w)
+void rf__y4m_close(y4m_writer *w)
 {
     if (!w->running)
         return;
@@ -137,7 +137,7 @@ void y4m_close(y4m_writer *w)
     pthread_mutex_unlock(&w->lock);
     pthread_join(w->thread, NULL);
     fclose(w->fp);
-    image_box_free(&w->box);
+    rf__image_box_free(&w->box);
     pthread_mutex_destroy(&w->lock);
     pthread_cond_destroy(&w->cond);
     w->running = 0;

@@ -31,11 +31,11 @@ typedef struct {
 
 /* Creates path and starts the writer thread; the stream's fps goes in the
  * YUV4MPEG2 header. 0 or RF_EIO. */
-int y4m_open(y4m_writer *w, const char *path, float fps);
+int rf__y4m_open(y4m_writer *w, const char *path, float fps);
 /* Hands an image (pixels only) to the writer: copied into its mailbox; an
  * image still waiting there is replaced and counted as dropped. */
-void y4m_offer(y4m_writer *w, const rf_image_header *h, const uint8_t *px, size_t len);
+void rf__y4m_offer(y4m_writer *w, const rf_image_header *h, const uint8_t *px, size_t len);
 /* Writes what is waiting, stops the thread, closes the file. */
-void y4m_close(y4m_writer *w);
+void rf__y4m_close(y4m_writer *w);
 
 #endif

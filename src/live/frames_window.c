@@ -49,7 +49,7 @@ typedef struct {
     int64_t title_ns;
 } fwin_sdl;
 
-int frames_window_have_display(void)
+int rf__frames_window_have_display(void)
 {
     const char *names[] = {"DISPLAY", "WAYLAND_DISPLAY", "SDL_VIDEODRIVER"};
     for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
@@ -351,7 +351,7 @@ static void *fwin_main(void *arg)
         }
         rf_image_header h;
         double fps = w->box_fps;
-        int got = image_box_take(&w->box, &work, &work_cap, &h, NULL);
+        int got = rf__image_box_take(&w->box, &work, &work_cap, &h, NULL);
         if (got)
             memcpy(client, w->box_client, sizeof client);
         pthread_mutex_unlock(&w->lock);
@@ -380,11 +380,11 @@ static void *fwin_main(void *arg)
 
 /* ---- the loop's side ---- */
 
-int frames_window_open(frames_window *w, int wake_fd)
+int rf__frames_window_open(frames_window *w, int wake_fd)
 {
     memset(w, 0, sizeof *w);
     w->wake_fd = wake_fd;
-    if (!frames_window_have_display())
+    if (!rf__frames_window_have_display())
         return rf_error_set(RF_EIO, "window", 0, 0,
                             "no display to open it on ($DISPLAY and $WAYLAND_DISPLAY are unset)");
     pthread_mutex_lock(&fwin_busy_lock);
@@ -425,13 +425,13 @@ fail:
     return err;
 }
 
-void frames_window_offer(frames_window *w, const rf_image_header *h, const uint8_t *px, size_t len,
-                         const char *client, double fps)
+void rf__frames_window_offer(frames_window *w, const rf_image_header *h, const uint8_t *px,
+                             size_t len, const char *client, double fps)
 {
     if (!w->running)
         return;
     pthread_mutex_lock(&w->lock);
-    w->not_shown += image_box_put(&w->box, h, px, len);
+    w->not_shown += rf__image_box_put(&w->box, h, px, len);
     if (w->box.full) {
         snprintf(w->box_client, sizeof w->box_client, "%s", client ? client : "");
         w->box_fps = fps;
@@ -440,7 +440,7 @@ void frames_window_offer(frames_window *w, const rf_image_header *h, const uint8
     pthread_mutex_unlock(&w->lock);
 }
 
-int frames_window_poll(frames_window *w, uint64_t *shown, uint64_t *not_shown)
+int rf__frames_window_poll(frames_window *w, uint64_t *shown, uint64_t *not_shown)
 {
     if (!w->running) {
         *shown = *not_shown = 0;
@@ -454,7 +454,7 @@ int frames_window_poll(frames_window *w, uint64_t *shown, uint64_t *not_shown)
     return closed;
 }
 
-void frames_window_close(frames_window *w)
+void rf__frames_window_close(frames_window *w)
 {
     if (!w->running)
         return;
@@ -463,7 +463,7 @@ void frames_window_close(frames_window *w)
     pthread_cond_signal(&w->cond);
     pthread_mutex_unlock(&w->lock);
     pthread_join(w->thread, NULL);
-    image_box_free(&w->box);
+    rf__image_box_free(&w->box);
     pthread_mutex_destroy(&w->lock);
     pthread_cond_destroy(&w->cond);
     w->running = 0;

@@ -34,31 +34,31 @@ typedef struct {
 
 /* 1 when a display may be reached: $DISPLAY, $WAYLAND_DISPLAY or an
  * explicit $SDL_VIDEODRIVER is set. */
-int frames_window_have_display(void);
+int rf__frames_window_have_display(void);
 
 /*
  * Starts the window thread and waits until its window is up. wake_fd is
  * written to (one byte, from the window thread) when the user closes the
- * window or presses Escape or q in it; frames_window_poll then says so.
+ * window or presses Escape or q in it; rf__frames_window_poll then says so.
  * 0, or RF_EIO with the reason (no display, SDL cannot start its video,
  * no window or renderer, another window of the process still open) in
  * rf_error_last; then nothing is left running. One window a process at a
  * time: SDL's video is not for two threads.
  */
-int frames_window_open(frames_window *w, int wake_fd);
+int rf__frames_window_open(frames_window *w, int wake_fd);
 
 /* Hands an image (pixels only, as the header describes them) to the
  * window: copied into its mailbox; an image still waiting there is
  * replaced and counted as not shown. client names the sender in the
  * window's title, with its rendered fps. */
-void frames_window_offer(frames_window *w, const rf_image_header *h, const uint8_t *px, size_t len,
-                         const char *client, double fps);
+void rf__frames_window_offer(frames_window *w, const rf_image_header *h, const uint8_t *px,
+                             size_t len, const char *client, double fps);
 
 /* The counts so far; returns 1 once the window has asked to stop. */
-int frames_window_poll(frames_window *w, uint64_t *shown, uint64_t *not_shown);
+int rf__frames_window_poll(frames_window *w, uint64_t *shown, uint64_t *not_shown);
 
 /* Stops the thread, closes the window and SDL's video. Safe on a window
  * that never opened. */
-void frames_window_close(frames_window *w);
+void rf__frames_window_close(frames_window *w);
 
 #endif

@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-unsigned image_box_put(image_box *b, const rf_image_header *h, const uint8_t *px, size_t len)
+unsigned rf__image_box_put(image_box *b, const rf_image_header *h, const uint8_t *px, size_t len)
 {
     unsigned lost = b->full ? 1u : 0u;
     b->full = 0;
@@ -24,7 +24,7 @@ unsigned image_box_put(image_box *b, const rf_image_header *h, const uint8_t *px
     return lost;
 }
 
-int image_box_take(image_box *b, uint8_t **buf, size_t *cap, rf_image_header *h, size_t *len)
+int rf__image_box_take(image_box *b, uint8_t **buf, size_t *cap, rf_image_header *h, size_t *len)
 {
     if (!b->full)
         return 0;
@@ -41,7 +41,7 @@ int image_box_take(image_box *b, uint8_t **buf, size_t *cap, rf_image_header *h,
     return 1;
 }
 
-void image_box_free(image_box *b)
+void rf__image_box_free(image_box *b)
 {
     free(b->px);
     memset(b, 0, sizeof *b);

@@ -22,11 +22,11 @@ typedef struct {
 
 /* Copies the image in; returns the images lost: the one it replaced (1),
  * plus this one when there was no memory for it (then the box is empty). */
-unsigned image_box_put(image_box *b, const rf_image_header *h, const uint8_t *px, size_t len);
+unsigned rf__image_box_put(image_box *b, const rf_image_header *h, const uint8_t *px, size_t len);
 /* Takes the waiting image: *buf (capacity *cap) and the box's buffer are
  * swapped, *h and *len describe it. 0 when the box is empty. */
-int image_box_take(image_box *b, uint8_t **buf, size_t *cap, rf_image_header *h, size_t *len);
+int rf__image_box_take(image_box *b, uint8_t **buf, size_t *cap, rf_image_header *h, size_t *len);
 /* Frees the box's buffer (the box is empty afterwards). */
-void image_box_free(image_box *b);
+void rf__image_box_free(image_box *b);
 
 #endif

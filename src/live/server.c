@@ -37,7 +37,7 @@
 
 /* ---- logging ---- */
 
-void server_log(rf_server *s, const char *fmt, ...)
+void rf__server_log(rf_server *s, const char *fmt, ...)
 {
     if (!s->opt.log)
         return;
@@ -50,10 +50,10 @@ void server_log(rf_server *s, const char *fmt, ...)
     fflush(s->opt.log);
 }
 
-void server_log_error(rf_server *s, const char *what)
+void rf__server_log_error(rf_server *s, const char *what)
 {
     char buf[1024];
-    server_log(s, "%s: %s", what, rf_error_format(buf, sizeof buf));
+    rf__server_log(s, "%s: %s", what, rf_error_format(buf, sizeof buf));
 }
 
 void rf_server_options_init(rf_server_options *opt)
@@ -75,7 +75,7 @@ static int open_source(rf_server *s, int64_t now)
     rf_source *src = NULL;
     if (rf_source_open(&src, s->source_spec) < 0) {
         s->st.source_errors++;
-        server_log_error(s, "source");
+        rf__server_log_error(s, "source");
         s->source_retry_ns = now + (int64_t)(s->opt.retry_s * 1e9);
         return -1;
     }
@@ -93,10 +93,10 @@ static int open_source(rf_server *s, int64_t now)
     }
     s->meta = *m;
     s->source = src;
-    server_make_hello(s);
+    rf__server_make_hello(s);
     if (s->hello && s->nclients)
-        server_broadcast(s, s->hello); /* the stream's metadata may have changed */
-    server_log(s, "source %s (%s)", rf_source_spec(src), s->meta.source);
+        rf__server_broadcast(s, s->hello); /* the stream's metadata may have changed */
+    rf__server_log(s, "source %s (%s)", rf_source_spec(src), s->meta.source);
     return 0;
 }
 
@@ -111,7 +111,7 @@ static void process_frame(rf_server *s, int64_t left_ns)
     rf_frame *f = &s->frame;
     /* The recording keeps the frame as the source gave it, so a take can be
      * smoothed offline later; clients and VMC get the filtered stream. */
-    server_record_frame(s, f);
+    rf__server_record_frame(s, f);
     if (s->chain && rf_chain_apply(s->chain, f) < 0)
         s->st.bad_input++;
     rf_message m;
@@ -124,10 +124,10 @@ static void process_frame(rf_server *s, int64_t left_ns)
         s->first_frame_ns = left_ns;
         s->first_t_us = f->t_us;
     }
-    msg_t *msg = s->nclients ? server_encode(s, &m, f, &s->meta) : NULL;
+    msg_t *msg = s->nclients ? rf__server_encode(s, &m, f, &s->meta) : NULL;
     if (msg) {
-        server_broadcast(s, msg);
-        server_msg_release(msg);
+        rf__server_broadcast(s, msg);
+        rf__server_msg_release(msg);
         /* From the source to the last client's socket: our share of the latency. */
         int64_t d = rf_mono_ns() - left_ns;
         s->fanout_sum_ns += d;
@@ -138,7 +138,7 @@ static void process_frame(rf_server *s, int64_t left_ns)
     if (s->vmc) {
         unsigned long long before = rf_vmc_out_count(s->vmc);
         if (rf_vmc_out_send(s->vmc, f, &s->meta) < 0 && s->st.vmc_errors++ == 0)
-            server_log_error(s, "VMC out (further errors are counted)");
+            rf__server_log_error(s, "VMC out (further errors are counted)");
         s->st.vmc_bundles += rf_vmc_out_count(s->vmc) - before;
     }
 }
@@ -173,13 +173,13 @@ static void pump_source(rf_server *s)
             return;
         if (rc < 0) {
             if (rc == RF_ECLOSED) {
-                server_log(s, "source %s ended", rf_source_spec(s->source));
+                rf__server_log(s, "source %s ended", rf_source_spec(s->source));
                 s->source_ended = 1;
                 if (s->opt.stop_at_end)
                     s->stop = 1;
             } else {
                 s->st.source_errors++;
-                server_log_error(s, "source failed");
+                rf__server_log_error(s, "source failed");
                 s->source_retry_ns = now + (int64_t)(s->opt.retry_s * 1e9);
             }
             close_source(s);
@@ -206,16 +206,16 @@ static void voice_broadcast(rf_server *s, const server_voice_event *ev)
 {
     if (!s->nclients)
         return;
-    msg_t *m = server_msg_get(&s->pool, 4096);
+    msg_t *m = rf__server_msg_get(&s->pool, 4096);
     if (!m)
         return;
-    size_t n = server_voice_encode(m->data + 4, m->cap - 4, ev);
+    size_t n = rf__server_voice_encode(m->data + 4, m->cap - 4, ev);
     if (n) {
         rf_le32_put(m->data, (uint32_t)n);
         m->len = 4 + n;
-        server_broadcast(s, m);
+        rf__server_broadcast(s, m);
     }
-    server_msg_release(m);
+    rf__server_msg_release(m);
 }
 
 /* Acts on a command heard; returns the confirmation to speak. */
@@ -250,34 +250,34 @@ static void voice_pump(rf_server *s, int readable)
     server_voice_event ev;
     char say[64];
     if (readable)
-        server_voice_read(s->voice);
-    while (server_voice_next(s->voice, &ev, rf_mono_ns()) > 0) {
+        rf__server_voice_read(s->voice);
+    while (rf__server_voice_next(s->voice, &ev, rf_mono_ns()) > 0) {
         switch (ev.kind) {
         case SV_COMMAND:
             if (ev.command == RF_VOICE_NONE) {
                 s->st.voice_rejected++;
                 if (ev.text[0])
-                    server_log(s, "voice: rejected \"%s\" (confidence %.2f)", ev.text,
-                               (double)ev.confidence);
+                    rf__server_log(s, "voice: rejected \"%s\" (confidence %.2f)", ev.text,
+                                   (double)ev.confidence);
                 else
-                    server_log(s, "voice: rejected an utterance (no command fits it)");
+                    rf__server_log(s, "voice: rejected an utterance (no command fits it)");
                 break;
             }
             s->st.voice_commands++;
-            server_log(s, "voice: %s (confidence %.2f)", rf_voice_command_name(ev.command),
-                       (double)ev.confidence);
+            rf__server_log(s, "voice: %s (confidence %.2f)", rf_voice_command_name(ev.command),
+                           (double)ev.confidence);
             voice_broadcast(s, &ev);
-            server_voice_say(s->voice, voice_act(s, ev.command, say, sizeof say));
+            rf__server_voice_say(s->voice, voice_act(s, ev.command, say, sizeof say));
             break;
         case SV_VISEME:
             s->st.visemes++;
             voice_broadcast(s, &ev);
             break;
         case SV_ENDED:
-            server_log(s, "voice: the voice files have been played");
+            rf__server_log(s, "voice: the voice files have been played");
             break;
         default:
-            server_log(s, "voice: %s", ev.text);
+            rf__server_log(s, "voice: %s", ev.text);
             break;
         }
     }
@@ -314,7 +314,7 @@ static void handle_keys(rf_server *s)
             break;
         case 'h':
         case '?':
-            server_log(s, "keys: r start/stop recording, s stop, m mark, q quit");
+            rf__server_log(s, "keys: r start/stop recording, s stop, m mark, q quit");
             break;
         default:
             break;
@@ -336,18 +336,18 @@ static int open_window(rf_server *s)
         return 0;
     if (!on && strcmp(mode, "auto") != 0)
         return rf_error_set(RF_EINVAL, "window", 0, 0, "auto, on or off, not '%s'", mode);
-    if (!on && !frames_window_have_display()) {
-        server_log(s, "window: none (no display: $DISPLAY and $WAYLAND_DISPLAY are unset)");
+    if (!on && !rf__frames_window_have_display()) {
+        rf__server_log(s, "window: none (no display: $DISPLAY and $WAYLAND_DISPLAY are unset)");
         return 0;
     }
-    int err = frames_window_open(&s->win, s->wake[1]);
+    int err = rf__frames_window_open(&s->win, s->wake[1]);
     if (err == 0) {
-        server_log(s, "window: %s", s->win.driver);
+        rf__server_log(s, "window: %s", s->win.driver);
         return 0;
     }
     if (on)
         return err;
-    server_log(s, "window: none (%s)", rf_error_last()->message);
+    rf__server_log(s, "window: none (%s)", rf_error_last()->message);
     rf_error_clear();
     return 0;
 }
@@ -356,13 +356,13 @@ static int open_window(rf_server *s)
 static void window_pump(rf_server *s)
 {
     uint64_t shown, not_shown;
-    int closed = frames_window_poll(&s->win, &shown, &not_shown);
+    int closed = rf__frames_window_poll(&s->win, &shown, &not_shown);
     if (shown && !s->win_logged) {
         s->win_logged = 1;
-        server_log(s, "window: images shown (%s)", s->win_first);
+        rf__server_log(s, "window: images shown (%s)", s->win_first);
     }
     if (closed && !s->stop) {
-        server_log(s, "window closed: stopping");
+        rf__server_log(s, "window closed: stopping");
         s->stop = 1;
     }
 }
@@ -424,7 +424,7 @@ int rf_server_create(rf_server **out, const char *source_spec, const rf_server_o
         if ((err = rf_frame_init(&s->frame, s->meta.joint_count)) < 0)
             goto fail;
         s->frame_ready = 1;
-        server_make_hello(s);
+        rf__server_make_hello(s);
     }
     if (s->opt.filter && *s->opt.filter &&
         (err = rf_chain_parse(&s->chain, s->opt.filter, &s->meta)) < 0)
@@ -434,9 +434,10 @@ int rf_server_create(rf_server **out, const char *source_spec, const rf_server_o
                            "this filter chain needs the whole take; live use needs causal stages");
         goto fail;
     }
-    if (s->opt.frames_out && (err = y4m_open(&s->y4m, s->opt.frames_out, s->meta.nominal_fps)) < 0)
+    if (s->opt.frames_out &&
+        (err = rf__y4m_open(&s->y4m, s->opt.frames_out, s->meta.nominal_fps)) < 0)
         goto fail;
-    if (s->opt.voice && (err = server_voice_create(&s->voice, &s->opt)) < 0)
+    if (s->opt.voice && (err = rf__server_voice_create(&s->voice, &s->opt)) < 0)
         goto fail;
     if ((err = open_window(s)) < 0)
         goto fail;
@@ -481,56 +482,58 @@ static void status_line(rf_server *s)
         rf_server_stats_get(s, &st);
         snprintf(shown, sizeof shown, " (%llu shown)", (unsigned long long)st.images_shown);
     }
-    server_log(s,
-               "%llu frames, %zu clients, %llu dropped, %s%llu recorded, render %.1f fps%s, "
-               "source %llu in / %llu rejected",
-               (unsigned long long)s->st.frames, s->nclients, (unsigned long long)s->st.dropped,
-               s->writer ? "recording, " : "", (unsigned long long)s->st.recorded, s->st.image_fps,
-               shown, (unsigned long long)acc, (unsigned long long)rej);
+    rf__server_log(s,
+                   "%llu frames, %zu clients, %llu dropped, %s%llu recorded, render %.1f fps%s, "
+                   "source %llu in / %llu rejected",
+                   (unsigned long long)s->st.frames, s->nclients, (unsigned long long)s->st.dropped,
+                   s->writer ? "recording, " : "", (unsigned long long)s->st.recorded,
+                   s->st.image_fps, shown, (unsigned long long)acc, (unsigned long long)rej);
 }
 
 static void summary(rf_server *s)
 {
     rf_server_stats st;
     rf_server_stats_get(s, &st);
-    server_log(s,
-               "%llu frames, %llu recorded, %llu clients, %llu messages dropped, %llu bad client "
-               "records, %llu source errors, %llu VMC bundles",
-               (unsigned long long)st.frames, (unsigned long long)st.recorded,
-               (unsigned long long)st.clients_total, (unsigned long long)st.dropped,
-               (unsigned long long)st.bad_input, (unsigned long long)st.source_errors,
-               (unsigned long long)st.vmc_bundles);
+    rf__server_log(
+        s,
+        "%llu frames, %llu recorded, %llu clients, %llu messages dropped, %llu bad client "
+        "records, %llu source errors, %llu VMC bundles",
+        (unsigned long long)st.frames, (unsigned long long)st.recorded,
+        (unsigned long long)st.clients_total, (unsigned long long)st.dropped,
+        (unsigned long long)st.bad_input, (unsigned long long)st.source_errors,
+        (unsigned long long)st.vmc_bundles);
     if (st.vmc_errors)
-        server_log(s, "VMC out: %llu errors", (unsigned long long)st.vmc_errors);
+        rf__server_log(s, "VMC out: %llu errors", (unsigned long long)st.vmc_errors);
     if (s->voice)
-        server_log(s, "voice: %llu commands, %llu utterances rejected, %llu visemes",
-                   (unsigned long long)st.voice_commands, (unsigned long long)st.voice_rejected,
-                   (unsigned long long)st.visemes);
+        rf__server_log(s, "voice: %llu commands, %llu utterances rejected, %llu visemes",
+                       (unsigned long long)st.voice_commands, (unsigned long long)st.voice_rejected,
+                       (unsigned long long)st.visemes);
     if (s->source) {
         uint64_t acc = 0, rej = 0;
         rf_source_counts(s->source, &acc, &rej);
-        server_log(s, "source %s: %llu taken, %llu rejected", rf_source_spec(s->source),
-                   (unsigned long long)acc, (unsigned long long)rej);
+        rf__server_log(s, "source %s: %llu taken, %llu rejected", rf_source_spec(s->source),
+                       (unsigned long long)acc, (unsigned long long)rej);
     }
     if (s->fanout_n)
-        server_log(s, "source to client sockets: mean %.1f us, max %.1f us",
-                   (double)s->fanout_sum_ns / (double)s->fanout_n / 1e3,
-                   (double)s->fanout_max_ns / 1e3);
+        rf__server_log(s, "source to client sockets: mean %.1f us, max %.1f us",
+                       (double)s->fanout_sum_ns / (double)s->fanout_n / 1e3,
+                       (double)s->fanout_max_ns / 1e3);
     for (size_t i = 0; i < s->nclients; i++) {
         client *c = s->clients[i];
-        server_log(s, "client %u (%s%s%s): sent %llu, dropped %llu, images %llu (%.1f fps)", c->id,
-                   c->conn.peer, c->role[0] ? " " : "", c->role, (unsigned long long)c->sent,
-                   (unsigned long long)c->dropped, (unsigned long long)c->images, c->fps);
+        rf__server_log(s, "client %u (%s%s%s): sent %llu, dropped %llu, images %llu (%.1f fps)",
+                       c->id, c->conn.peer, c->role[0] ? " " : "", c->role,
+                       (unsigned long long)c->sent, (unsigned long long)c->dropped,
+                       (unsigned long long)c->images, c->fps);
     }
     char shown[96] = "";
     if (s->win.running)
         snprintf(shown, sizeof shown, ", %llu shown, %llu not shown in the window",
                  (unsigned long long)st.images_shown, (unsigned long long)st.images_not_shown);
     if (st.images || s->y4m.running || s->win.running)
-        server_log(s, "rendered images: %llu received (%.1f fps), %llu written, %llu not written%s",
-                   (unsigned long long)st.images, st.image_fps,
-                   (unsigned long long)st.images_written, (unsigned long long)st.images_dropped,
-                   shown);
+        rf__server_log(
+            s, "rendered images: %llu received (%.1f fps), %llu written, %llu not written%s",
+            (unsigned long long)st.images, st.image_fps, (unsigned long long)st.images_written,
+            (unsigned long long)st.images_dropped, shown);
 }
 
 /* ================================================================
@@ -558,8 +561,8 @@ static void phase_prepare(rf_server *s)
         open_source(s, now);
     if (s->voice && !s->voice_started && !source_held(s)) {
         s->voice_started = 1;
-        if (server_voice_start(s->voice) < 0)
-            server_log_error(s, "voice");
+        if (rf__server_voice_start(s->voice) < 0)
+            rf__server_log_error(s, "voice");
     }
 }
 
@@ -576,7 +579,7 @@ static int loop_timeout(rf_server *s, int64_t now)
             timeout = timeout_ms_until(now, due);
     }
     if (s->voice) {
-        int64_t due = server_voice_due_ns(s->voice);
+        int64_t due = rf__server_voice_due_ns(s->voice);
         int t = due >= 0 ? timeout_ms_until(now, due) : timeout;
         if (t < timeout)
             timeout = t;
@@ -593,7 +596,7 @@ static int phase_poll(rf_server *s, loop_poll *lp)
     pfd[np++] = (struct pollfd){s->listener ? rf_listener_fd(s->listener) : -1, POLLIN, 0};
     pfd[np++] = (struct pollfd){s->source ? rf_source_fd(s->source) : -1, POLLIN, 0};
     pfd[np++] = (struct pollfd){s->stdin_open ? STDIN_FILENO : -1, POLLIN, 0};
-    pfd[np++] = (struct pollfd){s->voice ? server_voice_fd(s->voice) : -1, POLLIN, 0};
+    pfd[np++] = (struct pollfd){s->voice ? rf__server_voice_fd(s->voice) : -1, POLLIN, 0};
     lp->first_client = np;
     for (size_t i = 0; i < s->nclients; i++)
         pfd[np++] = (struct pollfd){s->clients[i]->conn.in_fd, POLLIN, 0};
@@ -605,7 +608,7 @@ static int phase_poll(rf_server *s, loop_poll *lp)
     lp->np = np;
     lp->n = poll(pfd, (nfds_t)np, loop_timeout(s, rf_mono_ns()));
     if (lp->n < 0 && errno != EINTR) {
-        server_log(s, "poll: %s", strerror(errno));
+        rf__server_log(s, "poll: %s", strerror(errno));
         return -1;
     }
     return 0;
@@ -629,11 +632,11 @@ static void phase_wake(rf_server *s, const loop_poll *lp)
 static void phase_accept(rf_server *s, const loop_poll *lp)
 {
     if (lp->pfd[SLOT_LISTEN].fd >= 0 && (revents(lp, SLOT_LISTEN) & POLLIN))
-        server_accept_clients(s);
+        rf__server_accept_clients(s);
 }
 
 /* Each polled client: read and dispatch what it sent, then write what it
- * takes. The array only changes in server_reap_clients and in accept,
+ * takes. The array only changes in rf__server_reap_clients and in accept,
  * which appends, so the polled clients are the first ones. */
 static void phase_clients(rf_server *s, const loop_poll *lp)
 {
@@ -644,20 +647,20 @@ static void phase_clients(rf_server *s, const loop_poll *lp)
         if (c->dead)
             continue;
         if (in & (POLLIN | POLLHUP | POLLERR)) {
-            int rc = server_client_read(s, c);
+            int rc = rf__server_client_read(s, c);
             if (rc < 0) {
-                server_client_kill(c, rc == RF_ECLOSED ? "disconnected" : "sent a bad record");
+                rf__server_client_kill(c, rc == RF_ECLOSED ? "disconnected" : "sent a bad record");
                 continue;
             }
         }
         if (in & POLLNVAL || outr & (POLLERR | POLLNVAL)) {
-            server_client_kill(c, "connection error");
+            rf__server_client_kill(c, "connection error");
             continue;
         }
-        if ((outr & (POLLOUT | POLLHUP)) && !c->dead && server_client_flush(c) < 0)
-            server_client_kill(c, "connection closed");
+        if ((outr & (POLLOUT | POLLHUP)) && !c->dead && rf__server_client_flush(c) < 0)
+            rf__server_client_kill(c, "connection closed");
     }
-    server_reap_clients(s);
+    rf__server_reap_clients(s);
 }
 
 static void phase_keys(rf_server *s, const loop_poll *lp)
@@ -677,10 +680,10 @@ static void phase_housekeeping(rf_server *s)
     /* Unauthenticated clients get a few seconds. */
     for (size_t i = 0; i < s->nclients; i++)
         if (!s->clients[i]->authed && now - s->clients[i]->connected_ns > AUTH_TIMEOUT_NS)
-            server_client_kill(s->clients[i], "no valid token");
-    server_reap_clients(s);
+            rf__server_client_kill(s->clients[i], "no valid token");
+    rf__server_reap_clients(s);
     if (s->opt.timeout_s > 0 && (double)(now - s->start_ns) >= s->opt.timeout_s * 1e9) {
-        server_log(s, "timeout after %.1f s", s->opt.timeout_s);
+        rf__server_log(s, "timeout after %.1f s", s->opt.timeout_s);
         s->stop = 1;
     }
     if (s->opt.idle_stop_s > 0 && s->last_frame_ns &&
@@ -697,7 +700,7 @@ static void phase_housekeeping(rf_server *s)
 static void phase_drain(rf_server *s)
 {
     rf_server_record_stop(s);
-    server_reap_clients(s);
+    rf__server_reap_clients(s);
     int64_t until = rf_mono_ns() + DRAIN_NS;
     for (;;) {
         struct pollfd pfd[MAX_CLIENTS];
@@ -710,9 +713,9 @@ static void phase_drain(rf_server *s)
             break;
         poll(pfd, (nfds_t)np, timeout_ms_until(now, until));
         for (size_t i = 0; i < s->nclients; i++)
-            if (s->clients[i]->count && server_client_flush(s->clients[i]) < 0)
-                server_client_kill(s->clients[i], "connection closed");
-        server_reap_clients(s);
+            if (s->clients[i]->count && rf__server_client_flush(s->clients[i]) < 0)
+                rf__server_client_kill(s->clients[i], "connection closed");
+        rf__server_reap_clients(s);
     }
 }
 
@@ -723,11 +726,11 @@ int rf_server_run(rf_server *s)
     s->status_ns = s->start_ns + 5000000000ll;
     s->stdin_open = s->opt.keys;
     if (s->listener)
-        server_log(s, "listening on %s", s->addr_text);
+        rf__server_log(s, "listening on %s", s->addr_text);
     if (s->voice)
-        server_log(s, "voice: %s%s",
-                   s->opt.voice_files ? "playing " : "listening to the microphone",
-                   s->opt.voice_files ? s->opt.voice_files : "");
+        rf__server_log(s, "voice: %s%s",
+                       s->opt.voice_files ? "playing " : "listening to the microphone",
+                       s->opt.voice_files ? s->opt.voice_files : "");
     loop_poll lp;
     while (!s->stop) {
         phase_prepare(s);
@@ -750,8 +753,8 @@ int rf_server_run(rf_server *s)
         summary(s);
     s->ran = 0;
     for (size_t i = 0; i < s->nclients; i++)
-        server_client_kill(s->clients[i], "server stopped");
-    server_reap_clients(s);
+        rf__server_client_kill(s->clients[i], "server stopped");
+    rf__server_reap_clients(s);
     return s->rec_error;
 }
 
@@ -766,7 +769,8 @@ void rf_server_stats_get(const rf_server *s, rf_server_stats *out)
         pthread_mutex_unlock((pthread_mutex_t *)&s->y4m.lock);
     }
     if (s->win.running)
-        frames_window_poll((frames_window *)&s->win, &out->images_shown, &out->images_not_shown);
+        rf__frames_window_poll((frames_window *)&s->win, &out->images_shown,
+                               &out->images_not_shown);
 }
 
 void rf_server_free(rf_server *s)
@@ -775,19 +779,19 @@ void rf_server_free(rf_server *s)
         return;
     if (s->ran && s->opt.log)
         summary(s);
-    server_voice_free(s->voice); /* its threads first: they write to the loop */
+    rf__server_voice_free(s->voice); /* its threads first: they write to the loop */
     if (s->writer)
         rf_server_record_stop(s);
     for (size_t i = 0; i < s->nclients; i++)
-        server_client_free(s->clients[i]);
+        rf__server_client_free(s->clients[i]);
     rf_listener_free(s->listener);
     close_source(s);
     rf_chain_free(s->chain);
     rf_vmc_out_free(s->vmc);
-    y4m_close(&s->y4m);
-    frames_window_close(&s->win);
-    server_msg_release(s->hello);
-    server_msg_pool_drain(&s->pool);
+    rf__y4m_close(&s->y4m);
+    rf__frames_window_close(&s->win);
+    rf__server_msg_release(s->hello);
+    rf__server_msg_pool_drain(&s->pool);
     if (s->frame_ready)
         rf_frame_dispose(&s->frame);
     if (s->wake[0] >= 0)

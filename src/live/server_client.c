@@ -8,7 +8,7 @@
  * onto each client's ring; the ring is written with writev as far as the
  * socket takes it, and when it is full the oldest message that has not
  * started going out is dropped and counted. Clients are only freed by
- * server_reap_clients, so no handler ever sees one vanish under it.
+ * rf__server_reap_clients, so no handler ever sees one vanish under it.
  */
 #include <errno.h>
 #include <stdlib.h>
@@ -25,7 +25,7 @@
 
 #define MSG_POOL_MAX 512
 
-msg_t *server_msg_get(msg_pool *p, size_t cap)
+msg_t *rf__server_msg_get(msg_pool *p, size_t cap)
 {
     msg_t *m = p->free;
     if (m) {
@@ -50,7 +50,7 @@ msg_t *server_msg_get(msg_pool *p, size_t cap)
     return m;
 }
 
-void server_msg_release(msg_t *m)
+void rf__server_msg_release(msg_t *m)
 {
     if (!m || --m->refs > 0)
         return;
@@ -65,7 +65,7 @@ void server_msg_release(msg_t *m)
     }
 }
 
-void server_msg_pool_drain(msg_pool *p)
+void rf__server_msg_pool_drain(msg_pool *p)
 {
     while (p->free) {
         msg_t *m = p->free;
@@ -79,10 +79,10 @@ void server_msg_pool_drain(msg_pool *p)
  * clients
  * ================================================================ */
 
-void server_client_free(client *c)
+void rf__server_client_free(client *c)
 {
     for (size_t i = 0; i < c->count; i++)
-        server_msg_release(c->ring[(c->head + i) % c->cap]);
+        rf__server_msg_release(c->ring[(c->head + i) % c->cap]);
     free(c->ring);
     free(c->in);
     rf_conn_close(&c->conn);
@@ -94,11 +94,11 @@ static void client_push(rf_server *s, client *c, msg_t *m)
     if (c->count == c->cap) {
         /* Drop the oldest message that has not started going out. */
         if (c->head_off == 0) {
-            server_msg_release(c->ring[c->head]);
+            rf__server_msg_release(c->ring[c->head]);
             c->head = (c->head + 1) % c->cap;
         } else {
             size_t second = (c->head + 1) % c->cap;
-            server_msg_release(c->ring[second]);
+            rf__server_msg_release(c->ring[second]);
             c->ring[second] = c->ring[c->head];
             c->head = second;
         }
@@ -112,7 +112,7 @@ static void client_push(rf_server *s, client *c, msg_t *m)
 }
 
 /* Writes what the client takes now. 0, or RF_ECLOSED when it is gone. */
-int server_client_flush(client *c)
+int rf__server_client_flush(client *c)
 {
     while (c->count > 0) {
         struct iovec iov[32];
@@ -138,7 +138,7 @@ int server_client_flush(client *c)
                 break;
             }
             left -= rest;
-            server_msg_release(m);
+            rf__server_msg_release(m);
             c->head = (c->head + 1) % c->cap;
             c->count--;
             c->head_off = 0;
@@ -151,32 +151,32 @@ int server_client_flush(client *c)
 static void client_drop(rf_server *s, size_t index, const char *why)
 {
     client *c = s->clients[index];
-    server_log(s, "client %u (%s%s%s) left: %s; sent %llu, dropped %llu", c->id, c->conn.peer,
-               c->role[0] ? " " : "", c->role, why, (unsigned long long)c->sent,
-               (unsigned long long)c->dropped);
+    rf__server_log(s, "client %u (%s%s%s) left: %s; sent %llu, dropped %llu", c->id, c->conn.peer,
+                   c->role[0] ? " " : "", c->role, why, (unsigned long long)c->sent,
+                   (unsigned long long)c->dropped);
     if (c->conn.shared_in && s->listener)
         rf_listener_release(s->listener);
-    server_client_free(c);
+    rf__server_client_free(c);
     s->clients[index] = s->clients[--s->nclients];
     s->st.clients_now = s->nclients;
 }
 
-/* Marks a client to be dropped. Clients are only freed by server_reap_clients,
+/* Marks a client to be dropped. Clients are only freed by rf__server_reap_clients,
  * at the top of the loop, so no handler ever sees one vanish under it. */
-void server_client_kill(client *c, const char *why)
+void rf__server_client_kill(client *c, const char *why)
 {
     if (!c->dead)
         c->dead = why;
 }
 
-void server_reap_clients(rf_server *s)
+void rf__server_reap_clients(rf_server *s)
 {
     for (size_t i = s->nclients; i-- > 0;)
         if (s->clients[i]->dead)
             client_drop(s, i, s->clients[i]->dead);
 }
 
-void server_broadcast(rf_server *s, msg_t *m)
+void rf__server_broadcast(rf_server *s, msg_t *m)
 {
     for (size_t i = 0; i < s->nclients; i++) {
         client *c = s->clients[i];
@@ -185,23 +185,23 @@ void server_broadcast(rf_server *s, msg_t *m)
     }
     for (size_t i = 0; i < s->nclients; i++) {
         client *c = s->clients[i];
-        if (c->authed && !c->dead && server_client_flush(c) < 0)
-            server_client_kill(c, "connection closed");
+        if (c->authed && !c->dead && rf__server_client_flush(c) < 0)
+            rf__server_client_kill(c, "connection closed");
     }
 }
 
-msg_t *server_encode(rf_server *s, const rf_message *msg, const rf_frame *frame,
-                     const rf_take_meta *meta)
+msg_t *rf__server_encode(rf_server *s, const rf_message *msg, const rf_frame *frame,
+                         const rf_take_meta *meta)
 {
     size_t len = 0;
-    msg_t *m = server_msg_get(&s->pool, 4096);
+    msg_t *m = rf__server_msg_get(&s->pool, 4096);
     if (!m)
         return NULL;
     int err = rf_protocol_encode_into(m->data, m->cap, &len, msg, frame, meta);
     if (err == RF_ERANGE && len > m->cap) {
         uint8_t *nd = realloc(m->data, len);
         if (!nd) {
-            server_msg_release(m);
+            rf__server_msg_release(m);
             return NULL;
         }
         m->data = nd;
@@ -209,14 +209,14 @@ msg_t *server_encode(rf_server *s, const rf_message *msg, const rf_frame *frame,
         err = rf_protocol_encode_into(m->data, m->cap, &len, msg, frame, meta);
     }
     if (err < 0) {
-        server_msg_release(m);
+        rf__server_msg_release(m);
         return NULL;
     }
     m->len = len;
     return m;
 }
 
-void server_make_hello(rf_server *s)
+void rf__server_make_hello(rf_server *s)
 {
     rf_message m;
     rf_message_init(&m, RF_MSG_HELLO);
@@ -224,8 +224,8 @@ void server_make_hello(rf_server *s)
     snprintf(m.hello.source, sizeof m.hello.source, "%s", s->meta.source);
     m.hello.has_meta = 1;
     m.hello.meta = s->meta;
-    server_msg_release(s->hello);
-    s->hello = server_encode(s, &m, NULL, NULL);
+    rf__server_msg_release(s->hello);
+    s->hello = rf__server_encode(s, &m, NULL, NULL);
 }
 
 /* ================================================================
@@ -244,14 +244,14 @@ static void handle_control(rf_server *s, client *c, const rf_control *ctl)
     const char *want = NULL;
     if ((ctl->type == RF_CONTROL_START || ctl->type == RF_CONTROL_TOGGLE) && ctl->path[0]) {
         if (!plain_name(ctl->path)) {
-            server_log(s, "client %u: refused recording path '%s' (a plain file name only)", c->id,
-                       ctl->path);
+            rf__server_log(s, "client %u: refused recording path '%s' (a plain file name only)",
+                           c->id, ctl->path);
             return;
         }
         snprintf(path, sizeof path, "%s/%s", s->opt.record_dir ? s->opt.record_dir : ".",
                  ctl->path);
         if (access(path, F_OK) == 0 && !s->writer) {
-            server_log(s, "client %u: refused recording to '%s': the file exists", c->id, path);
+            rf__server_log(s, "client %u: refused recording to '%s': the file exists", c->id, path);
             return;
         }
         want = path;
@@ -298,7 +298,7 @@ static void handle_message(rf_server *s, client *c, const uint8_t *data, size_t 
         if (!c->authed) {
             if (s->opt.token && token_equal(m.hello.token, s->opt.token)) {
                 c->authed = 1;
-                server_log(s, "client %u (%s) authenticated", c->id, c->conn.peer);
+                rf__server_log(s, "client %u (%s) authenticated", c->id, c->conn.peer);
             } else {
                 s->st.bad_input++;
             }
@@ -334,12 +334,12 @@ static void handle_image(rf_server *s, client *c, const uint8_t *data, size_t le
         s->st.image_fps = c->fps;
     }
     if (s->y4m.running)
-        y4m_offer(&s->y4m, &h, data + RF_IMAGE_HEADER_SIZE, len - RF_IMAGE_HEADER_SIZE);
+        rf__y4m_offer(&s->y4m, &h, data + RF_IMAGE_HEADER_SIZE, len - RF_IMAGE_HEADER_SIZE);
     if (s->win.running) {
         char who[96];
         snprintf(who, sizeof who, "%s", c->role[0] ? c->role : c->conn.peer);
-        frames_window_offer(&s->win, &h, data + RF_IMAGE_HEADER_SIZE, len - RF_IMAGE_HEADER_SIZE,
-                            who, c->fps);
+        rf__frames_window_offer(&s->win, &h, data + RF_IMAGE_HEADER_SIZE,
+                                len - RF_IMAGE_HEADER_SIZE, who, c->fps);
         if (!s->win_logged)
             snprintf(s->win_first, sizeof s->win_first, "%ux%u from client %u (%s)", h.width,
                      h.height, c->id, who);
@@ -347,7 +347,7 @@ static void handle_image(rf_server *s, client *c, const uint8_t *data, size_t le
 }
 
 /* Reads and handles what the client sent. 0, or <0 to drop the client. */
-int server_client_read(rf_server *s, client *c)
+int rf__server_client_read(rf_server *s, client *c)
 {
     size_t budget = READ_BUDGET;
     for (;;) {
@@ -395,19 +395,19 @@ int server_client_read(rf_server *s, client *c)
     }
 }
 
-void server_accept_clients(rf_server *s)
+void rf__server_accept_clients(rf_server *s)
 {
     for (int k = 0; k < 16; k++) {
         rf_conn conn;
         int rc = rf_listener_accept(s->listener, &conn);
         if (rc < 0) {
-            server_log_error(s, "accept");
+            rf__server_log_error(s, "accept");
             return;
         }
         if (rc == 0)
             return;
         if (s->nclients == MAX_CLIENTS) {
-            server_log(s, "refused a client: %d connected already", MAX_CLIENTS);
+            rf__server_log(s, "refused a client: %d connected already", MAX_CLIENTS);
             if (conn.shared_in)
                 rf_listener_release(s->listener);
             rf_conn_close(&conn);
@@ -430,14 +430,14 @@ void server_accept_clients(rf_server *s)
         s->clients[s->nclients++] = c;
         s->st.clients_total++;
         s->st.clients_now = s->nclients;
-        server_log(s, "client %u connected (%s)%s", c->id, conn.peer,
-                   c->authed ? "" : ", waiting for its token");
+        rf__server_log(s, "client %u connected (%s)%s", c->id, conn.peer,
+                       c->authed ? "" : ", waiting for its token");
         if (s->hello) {
             /* The handshake goes first, even before authentication. */
             s->hello->refs++;
             c->ring[c->count++] = s->hello;
-            if (server_client_flush(c) < 0)
-                server_client_kill(c, "connection closed");
+            if (rf__server_client_flush(c) < 0)
+                rf__server_client_kill(c, "connection closed");
         }
     }
 }

@@ -119,41 +119,41 @@ struct rf_server {
 };
 
 /* Events and the summary, one line each, to opt.log. */
-void server_log(rf_server *s, const char *fmt, ...)
+void rf__server_log(rf_server *s, const char *fmt, ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 2, 3)))
 #endif
     ;
 /* "what: " and the last error's text. */
-void server_log_error(rf_server *s, const char *what);
+void rf__server_log_error(rf_server *s, const char *what);
 /* A message encoded once (NULL when out of memory), queued to every
- * authenticated client, and released by its owner with server_msg_release. */
-msg_t *server_encode(rf_server *s, const rf_message *msg, const rf_frame *frame,
-                     const rf_take_meta *meta);
-void server_broadcast(rf_server *s, msg_t *m);
-void server_msg_release(msg_t *m);
+ * authenticated client, and released by its owner with rf__server_msg_release. */
+msg_t *rf__server_encode(rf_server *s, const rf_message *msg, const rf_frame *frame,
+                         const rf_take_meta *meta);
+void rf__server_broadcast(rf_server *s, msg_t *m);
+void rf__server_msg_release(msg_t *m);
 
 /* server_client.c: a message of at least cap bytes from the pool (refs 1),
  * or NULL; the pool freed. */
-msg_t *server_msg_get(msg_pool *p, size_t cap);
-void server_msg_pool_drain(msg_pool *p);
+msg_t *rf__server_msg_get(msg_pool *p, size_t cap);
+void rf__server_msg_pool_drain(msg_pool *p);
 /* The Hello every new client gets first, from the current metadata. */
-void server_make_hello(rf_server *s);
+void rf__server_make_hello(rf_server *s);
 /* Accepts what waits on the listener (16 at most a turn). */
-void server_accept_clients(rf_server *s);
+void rf__server_accept_clients(rf_server *s);
 /* Reads and handles what the client sent. 0, or <0 to drop the client. */
-int server_client_read(rf_server *s, client *c);
+int rf__server_client_read(rf_server *s, client *c);
 /* Writes what the client takes now. 0, or RF_ECLOSED when it is gone. */
-int server_client_flush(client *c);
+int rf__server_client_flush(client *c);
 /* Marks a client to be dropped at the next reap; frees the dropped ones. */
-void server_client_kill(client *c, const char *why);
-void server_reap_clients(rf_server *s);
-void server_client_free(client *c);
+void rf__server_client_kill(client *c, const char *why);
+void rf__server_reap_clients(rf_server *s);
+void rf__server_client_free(client *c);
 
 /* server_record.c: a recording event to every client; a frame into the
  * running recording (its time from the recording's first frame). */
-void server_record_event(rf_server *s, rf_record_event_type type, const char *label,
-                         const char *text);
-void server_record_frame(rf_server *s, rf_frame *f);
+void rf__server_record_event(rf_server *s, rf_record_event_type type, const char *label,
+                             const char *text);
+void rf__server_record_frame(rf_server *s, rf_frame *f);
 
 #endif

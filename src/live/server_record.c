@@ -13,8 +13,8 @@
 
 #include "server_impl.h"
 
-void server_record_event(rf_server *s, rf_record_event_type type, const char *label,
-                         const char *text)
+void rf__server_record_event(rf_server *s, rf_record_event_type type, const char *label,
+                             const char *text)
 {
     rf_message m;
     rf_message_init(&m, RF_MSG_RECORD);
@@ -24,10 +24,10 @@ void server_record_event(rf_server *s, rf_record_event_type type, const char *la
     m.record.t_us = s->rec_started ? s->frame.t_us - s->rec_t0 : 0;
     snprintf(m.record.label, sizeof m.record.label, "%s", label ? label : "");
     snprintf(m.record.text, sizeof m.record.text, "%s", text ? text : "");
-    msg_t *msg = server_encode(s, &m, NULL, NULL);
+    msg_t *msg = rf__server_encode(s, &m, NULL, NULL);
     if (msg) {
-        server_broadcast(s, msg);
-        server_msg_release(msg);
+        rf__server_broadcast(s, msg);
+        rf__server_msg_release(msg);
     }
 }
 
@@ -59,16 +59,16 @@ int rf_server_record_start(rf_server *s, const char *path)
     wo.flags = RF_WRITE_IN_PLACE;
     int err = rf_writer_open(&s->writer, path, RF_FMT_UNKNOWN, &meta, &wo);
     if (err < 0) {
-        server_log_error(s, "cannot record");
-        server_record_event(s, RF_RECORD_FAILED, NULL, rf_error_last()->message);
+        rf__server_log_error(s, "cannot record");
+        rf__server_record_event(s, RF_RECORD_FAILED, NULL, rf_error_last()->message);
         return err;
     }
     snprintf(s->rec_path, sizeof s->rec_path, "%s", path);
     s->rec_frames = 0;
     s->rec_started = 0;
     s->st.recordings++;
-    server_log(s, "recording to %s", path);
-    server_record_event(s, RF_RECORD_STARTED, NULL, NULL);
+    rf__server_log(s, "recording to %s", path);
+    rf__server_record_event(s, RF_RECORD_STARTED, NULL, NULL);
     return 0;
 }
 
@@ -83,13 +83,13 @@ int rf_server_record_stop(rf_server *s)
         s->marks = NULL;
     }
     if (err < 0) {
-        server_log_error(s, "recording failed");
+        rf__server_log_error(s, "recording failed");
         s->rec_error = err;
-        server_record_event(s, RF_RECORD_FAILED, NULL, rf_error_last()->message);
+        rf__server_record_event(s, RF_RECORD_FAILED, NULL, rf_error_last()->message);
         return err;
     }
-    server_log(s, "recorded %llu frames to %s", (unsigned long long)s->rec_frames, s->rec_path);
-    server_record_event(s, RF_RECORD_STOPPED, NULL, NULL);
+    rf__server_log(s, "recorded %llu frames to %s", (unsigned long long)s->rec_frames, s->rec_path);
+    rf__server_record_event(s, RF_RECORD_STOPPED, NULL, NULL);
     return 0;
 }
 
@@ -108,10 +108,10 @@ int rf_server_record_cancel(rf_server *s)
     snprintf(marks, sizeof marks, "%s.marks", s->rec_path);
     remove(marks);
     if (remove(s->rec_path) < 0 && errno != ENOENT)
-        server_log(s, "cannot delete %s: %s", s->rec_path, strerror(errno));
-    server_log(s, "cancelled the take %s (%llu frames)", s->rec_path,
-               (unsigned long long)s->rec_frames);
-    server_record_event(s, RF_RECORD_STOPPED, NULL, "cancelled");
+        rf__server_log(s, "cannot delete %s: %s", s->rec_path, strerror(errno));
+    rf__server_log(s, "cancelled the take %s (%llu frames)", s->rec_path,
+                   (unsigned long long)s->rec_frames);
+    rf__server_record_event(s, RF_RECORD_STOPPED, NULL, "cancelled");
     return 0;
 }
 
@@ -135,12 +135,13 @@ int rf_server_mark(rf_server *s, const char *label)
             *p = ' ';
     fprintf(s->marks, "%.6f %llu %s\n", t, (unsigned long long)s->rec_frames, clean);
     fflush(s->marks);
-    server_log(s, "mark at %.3f s (frame %llu) %s", t, (unsigned long long)s->rec_frames, clean);
-    server_record_event(s, RF_RECORD_MARK, label, NULL);
+    rf__server_log(s, "mark at %.3f s (frame %llu) %s", t, (unsigned long long)s->rec_frames,
+                   clean);
+    rf__server_record_event(s, RF_RECORD_MARK, label, NULL);
     return 0;
 }
 
-void server_record_frame(rf_server *s, rf_frame *f)
+void rf__server_record_frame(rf_server *s, rf_frame *f)
 {
     if (!s->writer)
         return;
@@ -156,11 +157,11 @@ void server_record_frame(rf_server *s, rf_frame *f)
     f->t_us = t;
     f->face.t_us = ft;
     if (err < 0) {
-        server_log_error(s, "recording write failed");
+        rf__server_log_error(s, "recording write failed");
         s->rec_error = err;
         rf_writer_abort(s->writer);
         s->writer = NULL;
-        server_record_event(s, RF_RECORD_FAILED, NULL, rf_error_last()->message);
+        rf__server_record_event(s, RF_RECORD_FAILED, NULL, rf_error_last()->message);
         return;
     }
     s->rec_frames++;

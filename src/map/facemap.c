@@ -134,7 +134,7 @@ static const rf_face_map_row mixamo_rows[] = {
 
 /* ==== Kinect -> ARKit 52 (new) ==== */
 
-/* The targets are names_arkit52 (names.h), in ARKit index order. */
+/* The targets are rf__names_arkit52 (names.h), in ARKit index order. */
 enum {
     AK_EYE_BLINK_L = 0,
     AK_EYE_BLINK_R = 7,
@@ -258,8 +258,8 @@ static const rf_face_map_row kinect_rows[] = {RAW(0),  RAW(1),  RAW(2),  RAW(3),
 static const rf_face_map maps[] = {
     {"mixamo", "Mixamo/Fuse 50 blend shapes, 0..100 (the original's table)", RF_FACE_CUSTOM,
      mixamo_names, COUNT(mixamo_names), mixamo_rows, COUNT(mixamo_rows), 1.0f},
-    {"arkit", "ARKit 52 blend shapes, 0..1", RF_FACE_ARKIT52, names_arkit52, NAMES_ARKIT52_COUNT,
-     arkit_rows, COUNT(arkit_rows), 0.01f},
+    {"arkit", "ARKit 52 blend shapes, 0..1", RF_FACE_ARKIT52, rf__names_arkit52,
+     NAMES_ARKIT52_COUNT, arkit_rows, COUNT(arkit_rows), 0.01f},
     {"vrm", "VRM 1.0 expression presets, 0..1", RF_FACE_CUSTOM, vrm_names, COUNT(vrm_names),
      vrm_rows, COUNT(vrm_rows), 0.01f},
     {"kinect", "the 17 Kinect units as recorded (raw SDK values)", RF_FACE_KINECT17,

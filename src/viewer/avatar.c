@@ -29,14 +29,14 @@
 /* ---- small helpers ---- */
 
 /* calloc of n items of size bytes, NULL on overflow (or n == 0 gives one byte). */
-void *avatar_calloc(size_t n, size_t size)
+void *rf__avatar_calloc(size_t n, size_t size)
 {
     if (size && n > SIZE_MAX / size)
         return NULL;
     return calloc(n ? n : 1, size);
 }
 
-void avatar_copy_name(char *dst, size_t size, const char *src)
+void rf__avatar_copy_name(char *dst, size_t size, const char *src)
 {
     size_t n = src ? strlen(src) : 0;
     if (n >= size)
@@ -59,7 +59,7 @@ static rf_mat4 avatar_mat4_from_ai(const struct aiMatrix4x4 *a)
     return m;
 }
 
-rf_mat4 avatar_mat4_translate(rf_vec3 t)
+rf_mat4 rf__avatar_mat4_translate(rf_vec3 t)
 {
     rf_mat4 m = rf_mat4_identity();
     m.m[3][0] = t.x;
@@ -68,7 +68,7 @@ rf_mat4 avatar_mat4_translate(rf_vec3 t)
     return m;
 }
 
-int avatar_find_node(const avatar *av, const char *name)
+int rf__avatar_find_node(const avatar *av, const char *name)
 {
     for (size_t i = 0; i < av->node_count; i++)
         if (strcmp(av->nodes[i].name, name) == 0)
@@ -77,7 +77,7 @@ int avatar_find_node(const avatar *av, const char *name)
 }
 
 /* Palette index of (node, offset), added when new. */
-int avatar_joint(avatar *av, int node, const rf_mat4 *offset)
+int rf__avatar_joint(avatar *av, int node, const rf_mat4 *offset)
 {
     for (size_t i = 0; i < av->joint_count; i++)
         if (av->joints[i].node == node &&
@@ -96,14 +96,14 @@ static int avatar_mesh_alloc(av_mesh *m, size_t vcount, size_t icount)
     memset(m, 0, sizeof *m);
     m->vcount = vcount;
     m->icount = icount;
-    m->pos = avatar_calloc(vcount, 3 * sizeof(float));
-    m->nrm = avatar_calloc(vcount, 3 * sizeof(float));
-    m->base_pos = avatar_calloc(vcount, 3 * sizeof(float));
-    m->base_nrm = avatar_calloc(vcount, 3 * sizeof(float));
-    m->color = avatar_calloc(vcount, 4);
-    m->joints = avatar_calloc(vcount, 4 * sizeof(uint16_t));
-    m->weights = avatar_calloc(vcount, 4 * sizeof(float));
-    m->index = avatar_calloc(icount, sizeof(uint32_t));
+    m->pos = rf__avatar_calloc(vcount, 3 * sizeof(float));
+    m->nrm = rf__avatar_calloc(vcount, 3 * sizeof(float));
+    m->base_pos = rf__avatar_calloc(vcount, 3 * sizeof(float));
+    m->base_nrm = rf__avatar_calloc(vcount, 3 * sizeof(float));
+    m->color = rf__avatar_calloc(vcount, 4);
+    m->joints = rf__avatar_calloc(vcount, 4 * sizeof(uint16_t));
+    m->weights = rf__avatar_calloc(vcount, 4 * sizeof(float));
+    m->index = rf__avatar_calloc(icount, sizeof(uint32_t));
     if (!m->pos || !m->nrm || !m->base_pos || !m->base_nrm || !m->color || !m->joints ||
         !m->weights || !m->index)
         return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory for a mesh of %zu vertices",
@@ -128,7 +128,7 @@ static void avatar_mesh_dispose(av_mesh *m)
     memset(m, 0, sizeof *m);
 }
 
-void avatar_dispose(avatar *av)
+void rf__avatar_dispose(avatar *av)
 {
     for (size_t i = 0; i < av->mesh_count; i++)
         avatar_mesh_dispose(&av->meshes[i]);
@@ -139,7 +139,7 @@ void avatar_dispose(avatar *av)
     memset(av, 0, sizeof *av);
 }
 
-void avatar_mesh_morph(av_mesh *m)
+void rf__avatar_mesh_morph(av_mesh *m)
 {
     memcpy(m->pos, m->base_pos, m->vcount * 3 * sizeof(float));
     memcpy(m->nrm, m->base_nrm, m->vcount * 3 * sizeof(float));
@@ -160,7 +160,7 @@ void avatar_mesh_morph(av_mesh *m)
     m->dirty = 1;
 }
 
-void avatar_bounds(avatar *av, const rf_mat4 *palette)
+void rf__avatar_bounds(avatar *av, const rf_mat4 *palette)
 {
     rf_vec3 lo = {INFINITY, INFINITY, INFINITY}, hi = {-INFINITY, -INFINITY, -INFINITY};
     for (size_t i = 0; i < av->mesh_count; i++) {
@@ -196,8 +196,8 @@ static int avatar_under(const avatar *av, int node, int top)
     return 0;
 }
 
-size_t avatar_bounds_under(const avatar *av, const rf_mat4 *palette, int top, rf_vec3 *lo,
-                           rf_vec3 *hi)
+size_t rf__avatar_bounds_under(const avatar *av, const rf_mat4 *palette, int top, rf_vec3 *lo,
+                               rf_vec3 *hi)
 {
     size_t n = 0;
     rf_vec3 a = {INFINITY, INFINITY, INFINITY}, b = {-INFINITY, -INFINITY, -INFINITY};
@@ -227,14 +227,14 @@ size_t avatar_bounds_under(const avatar *av, const rf_mat4 *palette, int top, rf
 
 /* ---- the map ---- */
 
-int avatar_add_rule(avatar *av, const char *target, const char *source, float gain)
+int rf__avatar_add_rule(avatar *av, const char *target, const char *source, float gain)
 {
     av_morph_rule *r = realloc(av->rules, (av->rule_count + 1) * sizeof *r);
     if (!r)
         return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
     av->rules = r;
-    avatar_copy_name(r[av->rule_count].target, AV_NAME, target);
-    avatar_copy_name(r[av->rule_count].source, AV_NAME, source);
+    rf__avatar_copy_name(r[av->rule_count].target, AV_NAME, target);
+    rf__avatar_copy_name(r[av->rule_count].source, AV_NAME, source);
     r[av->rule_count].gain = gain;
     av->rule_count++;
     return 0;
@@ -283,7 +283,8 @@ static void avatar_turn(avatar *av, float deg)
     }
 }
 
-int avatar_parse_map(avatar *av, const rf_rig *rig, const char *text, size_t len, const char *where)
+int rf__avatar_parse_map(avatar *av, const rf_rig *rig, const char *text, size_t len,
+                         const char *where)
 {
     char line[512];
     long lineno = 0;
@@ -322,7 +323,7 @@ int avatar_parse_map(avatar *av, const rf_rig *rig, const char *text, size_t len
             if (b < 0 || rig->bones[b].end_site)
                 return rf_error_set(RF_EPARSE, where, lineno, col[1], "unknown Mecanim bone '%s'",
                                     w[1]);
-            int node = avatar_find_node(av, w[2]);
+            int node = rf__avatar_find_node(av, w[2]);
             if (node < 0)
                 return rf_error_set(RF_ENOTFOUND, where, lineno, col[2],
                                     "the avatar has no node '%s'", w[2]);
@@ -350,7 +351,7 @@ int avatar_parse_map(avatar *av, const rf_rig *rig, const char *text, size_t len
                     return rf_error_set(RF_EPARSE, where, lineno, col[3], "bad gain '%s' (0..100)",
                                         w[3]);
             }
-            int err = avatar_add_rule(av, w[1], w[2], gain);
+            int err = rf__avatar_add_rule(av, w[1], w[2], gain);
             if (err < 0)
                 return err;
         } else {
@@ -392,14 +393,14 @@ static int avatar_guess_map(avatar *av, const rf_rig *rig)
     for (size_t b = 0; b < rig->count; b++) {
         if (rig->bones[b].end_site)
             continue;
-        av->bone_node[b] = avatar_find_node(av, rig->bones[b].name);
+        av->bone_node[b] = rf__avatar_find_node(av, rig->bones[b].name);
     }
     for (size_t i = 0; i < sizeof avatar_mixamo_alias / sizeof avatar_mixamo_alias[0]; i++) {
         int b = rf_rig_find(rig, avatar_mixamo_alias[i][0]);
         char name[AV_NAME];
         snprintf(name, sizeof name, "mixamorig:%s", avatar_mixamo_alias[i][1]);
         if (b >= 0 && av->bone_node[b] < 0)
-            av->bone_node[b] = avatar_find_node(av, name);
+            av->bone_node[b] = rf__avatar_find_node(av, name);
     }
     for (size_t i = 0; i < av->mesh_count; i++)
         for (size_t k = 0; k < av->meshes[i].morph_count; k++) {
@@ -408,7 +409,7 @@ static int avatar_guess_map(avatar *av, const rf_rig *rig)
             for (size_t r = 0; r < av->rule_count; r++)
                 seen |= strcmp(av->rules[r].target, n) == 0;
             if (!seen) {
-                int err = avatar_add_rule(av, n, n, 1.0f);
+                int err = rf__avatar_add_rule(av, n, n, 1.0f);
                 if (err < 0)
                     return err;
             }
@@ -461,7 +462,7 @@ static int avatar_map_path(const char *avatar_path, char *out, size_t size)
     char stem[256];
     const char *base = strrchr(avatar_path, '/');
     base = base ? base + 1 : avatar_path;
-    avatar_copy_name(stem, sizeof stem, base);
+    rf__avatar_copy_name(stem, sizeof stem, base);
     char *dot = strrchr(stem, '.');
     if (dot)
         *dot = 0;
@@ -495,7 +496,7 @@ static void avatar_add_nodes(avatar *av, const struct aiNode *n, int parent)
 {
     int me = (int)av->node_count++;
     av_node *node = &av->nodes[me];
-    avatar_copy_name(node->name, sizeof node->name, n->mName.data);
+    rf__avatar_copy_name(node->name, sizeof node->name, n->mName.data);
     node->parent = parent;
     node->rig_bone = -1;
     struct aiVector3D s, t;
@@ -598,21 +599,21 @@ static int avatar_add_ai_mesh(avatar *av, const struct aiScene *sc, const struct
         m->color[4 * v + 3] = 255;
     }
     rf_mat4 ident = rf_mat4_identity();
-    int rigid = avatar_joint(av, node, &ident);
+    int rigid = rf__avatar_joint(av, node, &ident);
     if (rigid < 0) {
         err = rigid;
         goto fail;
     }
     for (unsigned b = 0; b < me->mNumBones; b++) {
         const struct aiBone *bone = me->mBones[b];
-        int bn = avatar_find_node(av, bone->mName.data);
+        int bn = rf__avatar_find_node(av, bone->mName.data);
         if (bn < 0) {
             err =
                 rf_error_set(RF_EFORMAT, av->name, 0, 0, "bone '%s' has no node", bone->mName.data);
             goto fail;
         }
         rf_mat4 off = avatar_mat4_from_ai(&bone->mOffsetMatrix);
-        int j = avatar_joint(av, bn, &off);
+        int j = rf__avatar_joint(av, bn, &off);
         if (j < 0) {
             err = j;
             goto fail;
@@ -637,8 +638,8 @@ static int avatar_add_ai_mesh(avatar *av, const struct aiScene *sc, const struct
         }
     }
     if (me->mNumAnimMeshes) {
-        m->morphs = avatar_calloc(me->mNumAnimMeshes, sizeof *m->morphs);
-        m->morph_weight = avatar_calloc(me->mNumAnimMeshes, sizeof(float));
+        m->morphs = rf__avatar_calloc(me->mNumAnimMeshes, sizeof *m->morphs);
+        m->morph_weight = rf__avatar_calloc(me->mNumAnimMeshes, sizeof(float));
         if (!m->morphs || !m->morph_weight) {
             err = rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
             goto fail;
@@ -650,10 +651,10 @@ static int avatar_add_ai_mesh(avatar *av, const struct aiScene *sc, const struct
             continue;
         av_morph *mo = &m->morphs[m->morph_count];
         if (am->mName.length)
-            avatar_copy_name(mo->name, sizeof mo->name, am->mName.data);
+            rf__avatar_copy_name(mo->name, sizeof mo->name, am->mName.data);
         else
             snprintf(mo->name, sizeof mo->name, "morph%u", k);
-        mo->deltas = avatar_calloc(m->vcount, sizeof *mo->deltas);
+        mo->deltas = rf__avatar_calloc(m->vcount, sizeof *mo->deltas);
         if (!mo->deltas) {
             err = rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
             goto fail;
@@ -676,7 +677,7 @@ static int avatar_add_ai_mesh(avatar *av, const struct aiScene *sc, const struct
                 mo->deltas[mo->count++] = d;
         }
     }
-    avatar_mesh_morph(m);
+    rf__avatar_mesh_morph(m);
     return 0;
 fail:
     return err;
@@ -720,13 +721,13 @@ static int avatar_load_file(avatar *av, const char *path, const char *map_path, 
     if (!sc || !sc->mRootNode)
         return rf_error_set(RF_EFORMAT, path, 0, 0, "assimp cannot read it: %s",
                             aiGetErrorString());
-    avatar_copy_name(av->name, sizeof av->name, path);
+    rf__avatar_copy_name(av->name, sizeof av->name, path);
     size_t count = 0;
     avatar_count_nodes(sc->mRootNode, &count);
     size_t inst = avatar_count_instances(sc->mRootNode);
-    av->nodes = avatar_calloc(count, sizeof *av->nodes);
-    av->joints = avatar_calloc(AV_MAX_PALETTE, sizeof *av->joints);
-    av->meshes = avatar_calloc(inst, sizeof *av->meshes);
+    av->nodes = rf__avatar_calloc(count, sizeof *av->nodes);
+    av->joints = rf__avatar_calloc(AV_MAX_PALETTE, sizeof *av->joints);
+    av->meshes = rf__avatar_calloc(inst, sizeof *av->meshes);
     if (!av->nodes || !av->joints || !av->meshes) {
         err = rf_error_set(RF_ENOMEM, path, 0, 0, "out of memory");
         goto done;
@@ -739,7 +740,7 @@ static int avatar_load_file(avatar *av, const char *path, const char *map_path, 
         err = rf_error_set(RF_EFORMAT, path, 0, 0, "no triangle meshes");
         goto done;
     }
-    avatar_gltf_bind(av, path);
+    rf__avatar_gltf_bind(av, path);
     char found[4096];
     if (!map_path && avatar_map_path(path, found, sizeof found) == 0)
         map_path = found;
@@ -750,7 +751,7 @@ static int avatar_load_file(avatar *av, const char *path, const char *map_path, 
                 err = rf_error_set(RF_ENOTFOUND, map_path, 0, 0, "cannot open the avatar map");
             goto done;
         }
-        if ((err = avatar_parse_map(av, rig, text, len, map_path)) < 0)
+        if ((err = rf__avatar_parse_map(av, rig, text, len, map_path)) < 0)
             goto done;
     } else if ((err = avatar_guess_map(av, rig)) < 0) {
         goto done;
@@ -780,11 +781,11 @@ static void avatar_mark_bones(avatar *av)
             av->nodes[av->bone_node[b]].rig_bone = b;
 }
 
-int avatar_load(avatar *out, const char *path, const char *map_path, const rf_rig *rig)
+int rf__avatar_load(avatar *out, const char *path, const char *map_path, const rf_rig *rig)
 {
     if (!path || strcmp(path, "mannequin") == 0 || strcmp(path, "figure") == 0) {
-        int err = path && strcmp(path, "figure") == 0 ? avatar_figure(out, rig)
-                                                      : avatar_mannequin(out, rig);
+        int err = path && strcmp(path, "figure") == 0 ? rf__avatar_figure(out, rig)
+                                                      : rf__avatar_mannequin(out, rig);
         if (err < 0 || !map_path) {
             if (err == 0)
                 avatar_mark_bones(out);
@@ -793,12 +794,12 @@ int avatar_load(avatar *out, const char *path, const char *map_path, const rf_ri
         char *text = NULL;
         size_t len = 0;
         if ((err = avatar_read_text(map_path, &text, &len)) == 0)
-            err = avatar_parse_map(out, rig, text, len, map_path);
+            err = rf__avatar_parse_map(out, rig, text, len, map_path);
         else if (err == RF_ENOTFOUND)
             err = rf_error_set(RF_ENOTFOUND, map_path, 0, 0, "cannot open the avatar map");
         free(text);
         if (err < 0)
-            avatar_dispose(out);
+            rf__avatar_dispose(out);
         else
             avatar_mark_bones(out);
         return err;
@@ -809,7 +810,7 @@ int avatar_load(avatar *out, const char *path, const char *map_path, const rf_ri
         av.bone_node[i] = -1;
     int err = avatar_load_file(&av, path, map_path, rig);
     if (err < 0) {
-        avatar_dispose(&av);
+        rf__avatar_dispose(&av);
         return err;
     }
     avatar_mark_bones(&av);

@@ -168,10 +168,10 @@ static int bind_node(const avatar *av, const cJSON *nodes, int n)
 {
     const cJSON *name = cJSON_GetObjectItemCaseSensitive(cJSON_GetArrayItem(nodes, n), "name");
     if (cJSON_IsString(name))
-        return avatar_find_node(av, name->valuestring);
+        return rf__avatar_find_node(av, name->valuestring);
     char alt[32];
     snprintf(alt, sizeof alt, "nodes[%d]", n);
-    return avatar_find_node(av, alt);
+    return rf__avatar_find_node(av, alt);
 }
 
 static void bind_apply(avatar *av, const rf_mat4 *bind, const uint8_t *known)
@@ -185,8 +185,8 @@ static void bind_apply(avatar *av, const rf_mat4 *bind, const uint8_t *known)
         }
         n->rest = bind[i];
         rf_mat4 local = rf_mat4_mul(rf_mat4_inverse(parent), bind[i]);
-        n->t = view_mat4_translation(local);
-        n->r = view_mat4_rotation(local);
+        n->t = rf__view_mat4_translation(local);
+        n->r = rf__view_mat4_rotation(local);
         n->s =
             rf_vec3_make(rf_vec3_length(rf_vec3_make(local.m[0][0], local.m[0][1], local.m[0][2])),
                          rf_vec3_length(rf_vec3_make(local.m[1][0], local.m[1][1], local.m[1][2])),
@@ -194,7 +194,7 @@ static void bind_apply(avatar *av, const rf_mat4 *bind, const uint8_t *known)
     }
 }
 
-int avatar_gltf_bind(avatar *av, const char *path)
+int rf__avatar_gltf_bind(avatar *av, const char *path)
 {
     size_t len = 0, json_len = 0, bin_len = 0;
     uint8_t *file = bind_read(path, &len);
@@ -284,8 +284,8 @@ int avatar_gltf_bind(avatar *av, const char *path)
                 top = (int)i;
             }
         }
-        rf_vec3 shift = rf_vec3_sub(view_mat4_translation(av->nodes[top].rest),
-                                    view_mat4_translation(bind[top]));
+        rf_vec3 shift = rf_vec3_sub(rf__view_mat4_translation(av->nodes[top].rest),
+                                    rf__view_mat4_translation(bind[top]));
         for (size_t i = 0; i < av->node_count; i++)
             if (known[i]) {
                 bind[i].m[3][0] += shift.x;

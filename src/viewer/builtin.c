@@ -48,14 +48,14 @@ static int builtin_mesh(avatar *av, av_mesh *m, const rf_mannequin *src, const r
     memset(m, 0, sizeof *m);
     m->vcount = n;
     m->icount = src->index_count;
-    m->pos = avatar_calloc(n, 3 * sizeof(float));
-    m->nrm = avatar_calloc(n, 3 * sizeof(float));
-    m->base_pos = avatar_calloc(n, 3 * sizeof(float));
-    m->base_nrm = avatar_calloc(n, 3 * sizeof(float));
-    m->color = avatar_calloc(n, 4);
-    m->joints = avatar_calloc(n, 4 * sizeof(uint16_t));
-    m->weights = avatar_calloc(n, 4 * sizeof(float));
-    m->index = avatar_calloc(m->icount, sizeof(uint32_t));
+    m->pos = rf__avatar_calloc(n, 3 * sizeof(float));
+    m->nrm = rf__avatar_calloc(n, 3 * sizeof(float));
+    m->base_pos = rf__avatar_calloc(n, 3 * sizeof(float));
+    m->base_nrm = rf__avatar_calloc(n, 3 * sizeof(float));
+    m->color = rf__avatar_calloc(n, 4);
+    m->joints = rf__avatar_calloc(n, 4 * sizeof(uint16_t));
+    m->weights = rf__avatar_calloc(n, 4 * sizeof(float));
+    m->index = rf__avatar_calloc(m->icount, sizeof(uint32_t));
     if (!m->pos || !m->nrm || !m->base_pos || !m->base_nrm || !m->color || !m->joints ||
         !m->weights || !m->index)
         return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
@@ -65,8 +65,8 @@ static int builtin_mesh(avatar *av, av_mesh *m, const rf_mannequin *src, const r
         if (b >= rig->count)
             return rf_error_set(RF_EINVAL, "mannequin", 0, 0, "vertex on bone %u of %zu", b,
                                 rig->count);
-        rf_mat4 off = avatar_mat4_translate(rf_vec3_scale(rest[b], -1.0f));
-        int j = avatar_joint(av, (int)b, &off);
+        rf_mat4 off = rf__avatar_mat4_translate(rf_vec3_scale(rest[b], -1.0f));
+        int j = rf__avatar_joint(av, (int)b, &off);
         if ((err = j) < 0)
             return err;
         memcpy(&m->base_pos[3 * v], &src->positions[v], 3 * sizeof(float));
@@ -88,15 +88,15 @@ static int builtin_mesh(avatar *av, av_mesh *m, const rf_mannequin *src, const r
 static int builtin_morphs(av_mesh *m, const rf_mannequin_face *face, const char *const *names)
 {
     size_t n = face->mesh.vertex_count;
-    m->morphs = avatar_calloc(face->target_count, sizeof *m->morphs);
-    m->morph_weight = avatar_calloc(face->target_count, sizeof(float));
+    m->morphs = rf__avatar_calloc(face->target_count, sizeof *m->morphs);
+    m->morph_weight = rf__avatar_calloc(face->target_count, sizeof(float));
     if (!m->morphs || !m->morph_weight)
         return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
     for (size_t k = 0; k < face->target_count; k++) {
         av_morph *mo = &m->morphs[k];
         m->morph_count = k + 1;
-        avatar_copy_name(mo->name, sizeof mo->name, names[k]);
-        mo->deltas = avatar_calloc(n, sizeof *mo->deltas);
+        rf__avatar_copy_name(mo->name, sizeof mo->name, names[k]);
+        mo->deltas = rf__avatar_calloc(n, sizeof *mo->deltas);
         if (!mo->deltas)
             return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
         const rf_vec3 *d = &face->targets[k * n];
@@ -108,7 +108,7 @@ static int builtin_morphs(av_mesh *m, const rf_mannequin_face *face, const char 
     return 0;
 }
 
-int avatar_mannequin(avatar *out, const rf_rig *rig)
+int rf__avatar_mannequin(avatar *out, const rf_rig *rig)
 {
     int err;
     avatar av;
@@ -119,28 +119,28 @@ int avatar_mannequin(avatar *out, const rf_rig *rig)
     memset(&face, 0, sizeof face);
     for (size_t i = 0; i < RF_MAX_JOINTS; i++)
         av.bone_node[i] = -1;
-    avatar_copy_name(av.name, sizeof av.name, "mannequin");
+    rf__avatar_copy_name(av.name, sizeof av.name, "mannequin");
     rf_vec3 rest[RF_MAX_JOINTS];
     rf_rig_rest_positions(rig, rest);
     rf_mannequin_options mo;
     rf_mannequin_options_init(&mo, rig, NULL);
     mo.no_head = mo.head_bone >= 0; /* the face mesh is the head */
     const rf_face_map *mixamo = rf_face_map_find("mixamo");
-    av.nodes = avatar_calloc(rig->count, sizeof *av.nodes);
-    av.joints = avatar_calloc(AV_MAX_PALETTE, sizeof *av.joints);
-    av.meshes = avatar_calloc(2, sizeof *av.meshes);
+    av.nodes = rf__avatar_calloc(rig->count, sizeof *av.nodes);
+    av.joints = rf__avatar_calloc(AV_MAX_PALETTE, sizeof *av.joints);
+    av.meshes = rf__avatar_calloc(2, sizeof *av.meshes);
     if (!av.nodes || !av.joints || !av.meshes) {
         err = rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
         goto done;
     }
     for (size_t i = 0; i < rig->count; i++) {
         av_node *n = &av.nodes[i];
-        avatar_copy_name(n->name, sizeof n->name, rig->bones[i].name);
+        rf__avatar_copy_name(n->name, sizeof n->name, rig->bones[i].name);
         n->parent = rig->bones[i].parent;
         n->t = rig->bones[i].offset;
         n->r = rf_quat_identity();
         n->s = rf_vec3_make(1, 1, 1);
-        n->rest = avatar_mat4_translate(rest[i]);
+        n->rest = rf__avatar_mat4_translate(rest[i]);
         n->rig_bone = -1;
         if (!rig->bones[i].end_site)
             av.bone_node[i] = (int)i;
@@ -163,22 +163,22 @@ int avatar_mannequin(avatar *out, const rf_rig *rig)
             (err = builtin_morphs(&av.meshes[1], &face, mixamo->targets)) < 0)
             goto done;
         for (size_t k = 0; k < mixamo->target_count; k++)
-            if ((err = avatar_add_rule(&av, mixamo->targets[k], mixamo->targets[k], 1.0f)) < 0)
+            if ((err = rf__avatar_add_rule(&av, mixamo->targets[k], mixamo->targets[k], 1.0f)) < 0)
                 goto done;
         for (size_t i = 0; i < sizeof builtin_aliases / sizeof builtin_aliases[0]; i++)
-            if ((err = avatar_add_rule(&av, builtin_aliases[i][0], builtin_aliases[i][1], 1.0f)) <
-                0)
+            if ((err = rf__avatar_add_rule(&av, builtin_aliases[i][0], builtin_aliases[i][1],
+                                           1.0f)) < 0)
                 goto done;
     }
     for (size_t i = 0; i < av.mesh_count; i++)
-        avatar_mesh_morph(&av.meshes[i]);
+        rf__avatar_mesh_morph(&av.meshes[i]);
 done:
     if (have_body)
         rf_mannequin_dispose(&body);
     if (have_face)
         rf_mannequin_face_dispose(&face);
     if (err < 0)
-        avatar_dispose(&av);
+        rf__avatar_dispose(&av);
     else
         *out = av;
     return err;

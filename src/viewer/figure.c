@@ -5,7 +5,7 @@
  * Jaw_Down, Blink, Smile, Frown, BrowsDown and BrowsUp on each side.
  *
  * This is the one mesh source the viewer swaps when another is wanted
- * (avatar_mannequin in viewer.h).
+ * (rf__avatar_mannequin in viewer.h).
  */
 #include "viewer.h"
 
@@ -158,9 +158,9 @@ static int mq_morph(mq_builder *b, const char *name, size_t v0, size_t nv, const
     m->morphs = mo;
     mo = &m->morphs[m->morph_count];
     memset(mo, 0, sizeof *mo);
-    avatar_copy_name(mo->name, sizeof mo->name, name);
-    mo->deltas = avatar_calloc(nv, sizeof *mo->deltas);
-    float *pos = avatar_calloc(nv, 3 * sizeof(float));
+    rf__avatar_copy_name(mo->name, sizeof mo->name, name);
+    mo->deltas = rf__avatar_calloc(nv, sizeof *mo->deltas);
+    float *pos = rf__avatar_calloc(nv, 3 * sizeof(float));
     if (!mo->deltas || !pos) {
         free(mo->deltas);
         free(pos);
@@ -275,8 +275,8 @@ static int mq_face(mq_builder *b, rf_vec3 hc, int joint)
             return err;
     }
     for (size_t i = 0; i < sizeof mq_aliases / sizeof mq_aliases[0]; i++)
-        if ((err = avatar_add_rule(b->av, mq_aliases[i][0], mq_aliases[i][0], 1.0f)) < 0 ||
-            (err = avatar_add_rule(b->av, mq_aliases[i][0], mq_aliases[i][1], 1.0f)) < 0)
+        if ((err = rf__avatar_add_rule(b->av, mq_aliases[i][0], mq_aliases[i][0], 1.0f)) < 0 ||
+            (err = rf__avatar_add_rule(b->av, mq_aliases[i][0], mq_aliases[i][1], 1.0f)) < 0)
             return err;
     return 0;
 }
@@ -302,19 +302,19 @@ static const struct {
     {"RightLowerLeg", "RightFoot", 0.02f, 0.06f, 0.055f},
 };
 
-int avatar_figure(avatar *out, const rf_rig *rig)
+int rf__avatar_figure(avatar *out, const rf_rig *rig)
 {
     int err = 0;
     avatar av;
     memset(&av, 0, sizeof av);
     for (size_t i = 0; i < RF_MAX_JOINTS; i++)
         av.bone_node[i] = -1;
-    avatar_copy_name(av.name, sizeof av.name, "mannequin");
+    rf__avatar_copy_name(av.name, sizeof av.name, "mannequin");
     rf_vec3 rest[RF_MAX_JOINTS];
     rf_rig_rest_positions(rig, rest);
-    av.nodes = avatar_calloc(rig->count, sizeof *av.nodes);
-    av.joints = avatar_calloc(AV_MAX_PALETTE, sizeof *av.joints);
-    av.meshes = avatar_calloc(1, sizeof *av.meshes);
+    av.nodes = rf__avatar_calloc(rig->count, sizeof *av.nodes);
+    av.joints = rf__avatar_calloc(AV_MAX_PALETTE, sizeof *av.joints);
+    av.meshes = rf__avatar_calloc(1, sizeof *av.meshes);
     if (!av.nodes || !av.joints || !av.meshes) {
         err = rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
         goto done;
@@ -326,7 +326,7 @@ int avatar_figure(avatar *out, const rf_rig *rig)
     floor_y -= 0.035f;
     for (size_t i = 0; i < rig->count; i++) {
         av_node *n = &av.nodes[i];
-        avatar_copy_name(n->name, sizeof n->name, rig->bones[i].name);
+        rf__avatar_copy_name(n->name, sizeof n->name, rig->bones[i].name);
         n->parent = rig->bones[i].parent;
         n->t = rig->bones[i].offset;
         if (n->parent < 0)
@@ -334,7 +334,7 @@ int avatar_figure(avatar *out, const rf_rig *rig)
         n->r = rf_quat_identity();
         n->s = rf_vec3_make(1, 1, 1);
         rest[i].y -= floor_y;
-        n->rest = avatar_mat4_translate(rest[i]);
+        n->rest = rf__avatar_mat4_translate(rest[i]);
         n->rig_bone = -1;
         if (!rig->bones[i].end_site)
             av.bone_node[i] = (int)i;
@@ -344,11 +344,11 @@ int avatar_figure(avatar *out, const rf_rig *rig)
     mq_builder b = {&av, &av.meshes[0], 0, 0};
     int joint_of[RF_MAX_JOINTS];
     for (size_t i = 0; i < rig->count; i++) {
-        rf_mat4 off = avatar_mat4_translate(rf_vec3_scale(rest[i], -1.0f));
+        rf_mat4 off = rf__avatar_mat4_translate(rf_vec3_scale(rest[i], -1.0f));
         joint_of[i] = -1;
         if (rig->bones[i].end_site || rig->bones[i].finger)
             continue;
-        if ((joint_of[i] = avatar_joint(&av, (int)i, &off)) < 0) {
+        if ((joint_of[i] = rf__avatar_joint(&av, (int)i, &off)) < 0) {
             err = joint_of[i];
             goto done;
         }
@@ -406,17 +406,17 @@ int avatar_figure(avatar *out, const rf_rig *rig)
         goto done;
 #undef BONE
     av_mesh *m = &av.meshes[0];
-    m->pos = avatar_calloc(m->vcount, 3 * sizeof(float));
-    m->nrm = avatar_calloc(m->vcount, 3 * sizeof(float));
-    m->morph_weight = avatar_calloc(m->morph_count, sizeof(float));
+    m->pos = rf__avatar_calloc(m->vcount, 3 * sizeof(float));
+    m->nrm = rf__avatar_calloc(m->vcount, 3 * sizeof(float));
+    m->morph_weight = rf__avatar_calloc(m->morph_count, sizeof(float));
     if (!m->pos || !m->nrm || !m->morph_weight) {
         err = rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
         goto done;
     }
-    avatar_mesh_morph(m);
+    rf__avatar_mesh_morph(m);
 done:
     if (err < 0)
-        avatar_dispose(&av);
+        rf__avatar_dispose(&av);
     else
         *out = av;
     return err;

@@ -139,7 +139,7 @@ int rf_view_run(const rf_view_options *opt, const rf_view_run_options *run,
             continue;
         int64_t t0 = rf_mono_ns();
         rf_view_set_time(v, t0);
-        if (mouth_active(&v->mouth))
+        if (rf__mouth_active(&v->mouth))
             st.speaking++;
         if ((err = rf_view_render(v, px)) < 0)
             break;
@@ -323,10 +323,10 @@ int rf_view_render_take(const char *path, const rf_view_options *opt, uint64_t f
         int64_t t = t0 + (int64_t)llround((double)i * 1e6 / (double)fps);
         rf_pose pose;
         rf_motion_sample(&m, t, 250000, &pose);
-        view_pose_rig(v, &m.rig, &pose, m.scale);
+        rf__view_pose_rig(v, &m.rig, &pose, m.scale);
         rf_face face;
         if (have_track && rf_face_track_sample(&face, &ft, t, RF_FACE_LINEAR, 250000) == 1 &&
-            (err = view_set_face(v, &take.meta, &face)) < 0)
+            (err = rf__view_set_face(v, &take.meta, &face)) < 0)
             goto done;
         int64_t a = rf_mono_ns();
         if ((err = rf_view_render(v, px)) < 0)

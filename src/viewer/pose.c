@@ -30,7 +30,7 @@
 
 /* ---- matrix helpers ---- */
 
-rf_mat4 view_mat4_look_at(rf_vec3 eye, rf_vec3 target, rf_vec3 up)
+rf_mat4 rf__view_mat4_look_at(rf_vec3 eye, rf_vec3 target, rf_vec3 up)
 {
     rf_vec3 f = rf_vec3_normalize(rf_vec3_sub(target, eye));
     rf_vec3 s = rf_vec3_normalize(rf_vec3_cross(f, up));
@@ -51,7 +51,7 @@ rf_mat4 view_mat4_look_at(rf_vec3 eye, rf_vec3 target, rf_vec3 up)
     return m;
 }
 
-rf_mat4 view_mat4_perspective(float fovy, float aspect, float znear, float zfar)
+rf_mat4 rf__view_mat4_perspective(float fovy, float aspect, float znear, float zfar)
 {
     float t = 1.0f / tanf(fovy * 0.5f);
     rf_mat4 m;
@@ -64,7 +64,7 @@ rf_mat4 view_mat4_perspective(float fovy, float aspect, float znear, float zfar)
     return m;
 }
 
-rf_quat view_mat4_rotation(rf_mat4 m)
+rf_quat rf__view_mat4_rotation(rf_mat4 m)
 {
     rf_mat3 r;
     for (int c = 0; c < 3; c++) {
@@ -76,7 +76,7 @@ rf_quat view_mat4_rotation(rf_mat4 m)
     return rf_quat_from_mat3(r);
 }
 
-rf_vec3 view_mat4_translation(rf_mat4 m)
+rf_vec3 rf__view_mat4_translation(rf_mat4 m)
 {
     return rf_vec3_make(m.m[3][0], m.m[3][1], m.m[3][2]);
 }
@@ -126,9 +126,9 @@ static int poser_direction(const avatar *av, const rf_rig *rig, const rf_vec3 *r
         if (rig->bones[c].parent == (int16_t)b && !rig->bones[c].end_site &&
             !rig->bones[c].finger && av->bone_node[c] >= 0)
             to = (int)c;
-    rf_vec3 from = view_mat4_translation(av->nodes[a].rest);
+    rf_vec3 from = rf__view_mat4_translation(av->nodes[a].rest);
     if (to >= 0) {
-        *da = rf_vec3_sub(view_mat4_translation(av->nodes[av->bone_node[to]].rest), from);
+        *da = rf_vec3_sub(rf__view_mat4_translation(av->nodes[av->bone_node[to]].rest), from);
         *dr = rf_vec3_sub(rig_rest[to], rig_rest[b]);
         return 1;
     }
@@ -136,14 +136,14 @@ static int poser_direction(const avatar *av, const rf_rig *rig, const rf_vec3 *r
         return 0;
     for (size_t i = (size_t)a + 1; i < av->node_count; i++)
         if (av->nodes[i].parent == a && poser_is_end(av->nodes[i].name)) {
-            *da = rf_vec3_sub(view_mat4_translation(av->nodes[i].rest), from);
+            *da = rf_vec3_sub(rf__view_mat4_translation(av->nodes[i].rest), from);
             *dr = rf_vec3_sub(rig_rest[end], rig_rest[b]);
             return 1;
         }
     return 0;
 }
 
-int poser_init(av_poser *p, const avatar *av, const rf_rig *rig)
+int rf__poser_init(av_poser *p, const avatar *av, const rf_rig *rig)
 {
     memset(p, 0, sizeof *p);
     size_t n = av->node_count;
@@ -154,13 +154,13 @@ int poser_init(av_poser *p, const avatar *av, const rf_rig *rig)
     p->world = calloc(n ? n : 1, sizeof *p->world);
     p->global = calloc(n ? n : 1, sizeof *p->global);
     if (!p->bind_rot || !p->corr || !p->attach || !p->world || !p->global) {
-        poser_dispose(p);
+        rf__poser_dispose(p);
         return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
     }
     rf_vec3 rig_rest[RF_MAX_JOINTS];
     rf_rig_rest_positions(rig, rig_rest);
     for (size_t i = 0; i < n; i++) {
-        p->bind_rot[i] = view_mat4_rotation(av->nodes[i].rest);
+        p->bind_rot[i] = rf__view_mat4_rotation(av->nodes[i].rest);
         p->corr[i] = rf_quat_identity();
         p->attach[i] = -1;
     }
@@ -185,11 +185,11 @@ int poser_init(av_poser *p, const avatar *av, const rf_rig *rig)
             break;
         }
     }
-    poser_apply(p, av, NULL, rf_vec3_make(0, 0, 0));
+    rf__poser_apply(p, av, NULL, rf_vec3_make(0, 0, 0));
     return 0;
 }
 
-void poser_dispose(av_poser *p)
+void rf__poser_dispose(av_poser *p)
 {
     free(p->bind_rot);
     free(p->corr);
@@ -199,7 +199,7 @@ void poser_dispose(av_poser *p)
     memset(p, 0, sizeof *p);
 }
 
-void poser_apply(av_poser *p, const avatar *av, const rf_quat *world_rot, rf_vec3 root_delta)
+void rf__poser_apply(av_poser *p, const avatar *av, const rf_quat *world_rot, rf_vec3 root_delta)
 {
     for (size_t i = 0; i < p->n; i++) {
         const av_node *nd = &av->nodes[i];
@@ -218,7 +218,7 @@ void poser_apply(av_poser *p, const avatar *av, const rf_quat *world_rot, rf_vec
             /* Carried by the attach node: its move since the rest pose. */
             int a = p->attach[i];
             rf_mat4 move = rf_mat4_mul(p->global[a], rf_mat4_inverse(av->nodes[a].rest));
-            rf_vec3 at = rf_mat4_mul_point(move, view_mat4_translation(nd->rest));
+            rf_vec3 at = rf_mat4_mul_point(move, rf__view_mat4_translation(nd->rest));
             g.m[3][0] = at.x;
             g.m[3][1] = at.y;
             g.m[3][2] = at.z;
@@ -234,9 +234,9 @@ void poser_apply(av_poser *p, const avatar *av, const rf_quat *world_rot, rf_vec
         p->palette[j] = rf_mat4_mul(p->global[av->joints[j].node], av->joints[j].offset);
 }
 
-rf_vec3 poser_node_pos(const av_poser *p, int node)
+rf_vec3 rf__poser_node_pos(const av_poser *p, int node)
 {
     if (node < 0 || (size_t)node >= p->n)
         return rf_vec3_make(0, 0, 0);
-    return view_mat4_translation(p->global[node]);
+    return rf__view_mat4_translation(p->global[node]);
 }

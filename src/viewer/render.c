@@ -156,7 +156,7 @@ static int gl_have_display(void)
 
 /* SDL's video subsystem, once up, stays up until the process ends: quitting
  * it unloads libGL and the Mesa driver, which leak blocks as they go (see
- * gl_close), and SDL's D-Bus connection with them. */
+ * rf__gl_close), and SDL's D-Bus connection with them. */
 static int gl_sdl_video;
 
 static int gl_open_window(view_gl *g, const char *title)
@@ -258,7 +258,7 @@ static int gl_setup(view_gl *g)
     return gl_check("setup");
 }
 
-int gl_open(view_gl **out, int width, int height, int want, const char *title)
+int rf__gl_open(view_gl **out, int width, int height, int want, const char *title)
 {
     int err;
     GLint max = 0;
@@ -287,7 +287,7 @@ int gl_open(view_gl **out, int width, int height, int want, const char *title)
     *out = g;
     return 0;
 fail:
-    gl_close(g);
+    rf__gl_close(g);
     return err;
 }
 
@@ -299,7 +299,7 @@ static void gl_make_current(view_gl *g)
         eglMakeCurrent(g->dpy, EGL_NO_SURFACE, EGL_NO_SURFACE, g->ctx);
 }
 
-void gl_close(view_gl *g)
+void rf__gl_close(view_gl *g)
 {
     if (!g)
         return;
@@ -339,19 +339,19 @@ void gl_close(view_gl *g)
     free(g);
 }
 
-int gl_has_window(const view_gl *g)
+int rf__gl_has_window(const view_gl *g)
 {
     return g->win != NULL;
 }
 
-const char *gl_renderer(const view_gl *g)
+const char *rf__gl_renderer(const view_gl *g)
 {
     return g->renderer;
 }
 
 /* ---- meshes ---- */
 
-int gl_upload(view_gl *g, const avatar *av)
+int rf__gl_upload(view_gl *g, const avatar *av)
 {
     gl_make_current(g);
     g->meshes = calloc(av->mesh_count ? av->mesh_count : 1, sizeof *g->meshes);
@@ -400,7 +400,7 @@ int gl_upload(view_gl *g, const avatar *av)
     return gl_check("upload");
 }
 
-void gl_update(view_gl *g, avatar *av)
+void rf__gl_update(view_gl *g, avatar *av)
 {
     for (size_t i = 0; i < av->mesh_count && i < g->mesh_count; i++) {
         av_mesh *m = &av->meshes[i];
@@ -437,11 +437,11 @@ static void gl_present(view_gl *g)
     SDL_GL_SwapWindow(g->win);
 }
 
-int gl_draw(view_gl *g, const avatar *av, const rf_mat4 *palette, rf_mat4 viewproj, rf_vec3 eye,
-            const float bg[3], uint8_t *out)
+int rf__gl_draw(view_gl *g, const avatar *av, const rf_mat4 *palette, rf_mat4 viewproj, rf_vec3 eye,
+                const float bg[3], uint8_t *out)
 {
     gl_make_current(g);
-    gl_update(g, (avatar *)av);
+    rf__gl_update(g, (avatar *)av);
     glBindFramebuffer(GL_FRAMEBUFFER, g->fbo);
     glViewport(0, 0, g->width, g->height);
     glClearColor(bg[0], bg[1], bg[2], 0.0f);
@@ -473,7 +473,7 @@ int gl_draw(view_gl *g, const avatar *av, const rf_mat4 *palette, rf_mat4 viewpr
     return gl_check("draw");
 }
 
-int gl_poll(view_gl *g, const char **word)
+int rf__gl_poll(view_gl *g, const char **word)
 {
     *word = NULL;
     if (!g->win)

@@ -54,7 +54,7 @@ static void view_frame_body(rf_view *v)
     float reach = (hi.y - lo.y) * 1.25f + lo.y;
     int arm = v->bone_arm >= 0 ? v->av.bone_node[v->bone_arm] : -1;
     if (arm >= 0) {
-        rf_vec3 s = rf_vec3_add(view_mat4_translation(v->av.nodes[arm].rest), v->root_delta);
+        rf_vec3 s = rf_vec3_add(rf__view_mat4_translation(v->av.nodes[arm].rest), v->root_delta);
         /* the arm's own side: out to the bounds in the T-pose */
         reach = s.y + (s.x >= (lo.x + hi.x) * 0.5f ? hi.x - s.x : s.x - lo.x);
     }
@@ -69,7 +69,7 @@ static void view_frame_face(rf_view *v)
     int head = v->bone_head >= 0 ? v->av.bone_node[v->bone_head] : -1;
     rf_vec3 lo = rf_vec3_add(v->av.bmin, v->root_delta);
     rf_vec3 hi = rf_vec3_add(v->av.bmax, v->root_delta);
-    if (head < 0 || avatar_bounds_under(&v->av, v->poser.palette, head, &lo, &hi) < 8)
+    if (head < 0 || rf__avatar_bounds_under(&v->av, v->poser.palette, head, &lo, &hi) < 8)
         lo.y = hi.y - (hi.y - lo.y) / 6.0f;
     view_camera_fit(v, lo, hi, 1.3f);
 }
@@ -152,29 +152,29 @@ int rf_view_create(rf_view **out, const rf_view_options *opt)
     v->bone_head = rf_rig_find(&v->rig, "Head");
     v->bone_neck = rf_rig_find(&v->rig, "Neck");
     v->bone_arm = rf_rig_find(&v->rig, "LeftUpperArm");
-    if ((err = avatar_load(&v->av, v->avatar_path, v->map_path, &v->rig)) < 0)
+    if ((err = rf__avatar_load(&v->av, v->avatar_path, v->map_path, &v->rig)) < 0)
         goto fail;
     v->have_avatar = 1;
-    if ((err = poser_init(&v->poser, &v->av, &v->rig)) < 0)
+    if ((err = rf__poser_init(&v->poser, &v->av, &v->rig)) < 0)
         goto fail;
     v->have_poser = 1;
-    avatar_bounds(&v->av, v->poser.palette);
+    rf__avatar_bounds(&v->av, v->poser.palette);
     v->hip_height =
         v->poser.root_node >= 0
-            ? view_mat4_translation(v->av.nodes[v->poser.root_node].rest).y - v->av.bmin.y
+            ? rf__view_mat4_translation(v->av.nodes[v->poser.root_node].rest).y - v->av.bmin.y
             : 0.0f;
     if (!(v->hip_height > 0))
         v->hip_height = (v->av.bmax.y - v->av.bmin.y) * 0.5f;
     if ((err = rf_frame_init(&v->face_frame, 1)) < 0)
         goto fail;
     v->have_face_frame = 1;
-    mouth_init(&v->mouth);
-    if ((err = mouth_links(&v->mouth_links, &v->mouth_link_count, &v->av)) < 0)
+    rf__mouth_init(&v->mouth);
+    if ((err = rf__mouth_links(&v->mouth_links, &v->mouth_link_count, &v->av)) < 0)
         goto fail;
     int want = opt->mode == RF_VIEW_HEADLESS ? 0 : opt->mode == RF_VIEW_WINDOW ? 1 : -1;
-    if ((err = gl_open(&v->gl, opt->width, opt->height, want, "reflecta view")) < 0)
+    if ((err = rf__gl_open(&v->gl, opt->width, opt->height, want, "reflecta view")) < 0)
         goto fail;
-    if ((err = gl_upload(v->gl, &v->av)) < 0)
+    if ((err = rf__gl_upload(v->gl, &v->av)) < 0)
         goto fail;
     if ((err = rf_view_camera(v, opt->camera ? opt->camera : "body")) < 0)
         goto fail;
@@ -189,11 +189,11 @@ void rf_view_free(rf_view *v)
 {
     if (!v)
         return;
-    gl_close(v->gl);
+    rf__gl_close(v->gl);
     if (v->have_poser)
-        poser_dispose(&v->poser);
+        rf__poser_dispose(&v->poser);
     if (v->have_avatar)
-        avatar_dispose(&v->av);
+        rf__avatar_dispose(&v->av);
     if (v->have_face_frame)
         rf_frame_dispose(&v->face_frame);
     rf_face_mapper_free(v->mapper);
@@ -207,12 +207,12 @@ void rf_view_free(rf_view *v)
 
 const char *rf_view_renderer(const rf_view *v)
 {
-    return gl_renderer(v->gl);
+    return rf__gl_renderer(v->gl);
 }
 
 int rf_view_has_window(const rf_view *v)
 {
-    return gl_has_window(v->gl);
+    return rf__gl_has_window(v->gl);
 }
 
 void rf_view_size(const rf_view *v, int *width, int *height)
@@ -223,7 +223,7 @@ void rf_view_size(const rf_view *v, int *width, int *height)
 
 /* ---- body ---- */
 
-void view_pose_rig(rf_view *v, const rf_rig *rig, const rf_pose *pose, float performer_scale)
+void rf__view_pose_rig(rf_view *v, const rf_rig *rig, const rf_pose *pose, float performer_scale)
 {
     rf_vec3 pos[RF_MAX_JOINTS];
     rf_rig_fk(rig, pose, pos, v->world);
@@ -235,7 +235,7 @@ void view_pose_rig(rf_view *v, const rf_rig *rig, const rf_pose *pose, float per
         v->hip_height / (VIEW_PERFORMER_HIPS * (performer_scale > 0 ? performer_scale : 1));
     v->root_delta = rf_vec3_scale(rf_vec3_sub(pose->root, v->root_ref), scale);
     v->posed = 1;
-    poser_apply(&v->poser, &v->av, v->world, v->root_delta);
+    rf__poser_apply(&v->poser, &v->av, v->world, v->root_delta);
 }
 
 /* The live path: the frame's first tracked body through the live bone
@@ -254,7 +254,7 @@ static int view_set_body(rf_view *v, const rf_take_meta *meta, const rf_frame *f
         return rc;
     const rf_rig *rig = rf_live_solver_rig(v->live);
     if (rig->count == v->rig.count)
-        view_pose_rig(v, rig, &pose, rf_live_solver_scale(v->live));
+        rf__view_pose_rig(v, rig, &pose, rf_live_solver_scale(v->live));
     return 0;
 }
 
@@ -352,10 +352,10 @@ static void view_face_apply(rf_view *v)
     }
     for (size_t i = 0; i < v->av.mesh_count; i++)
         if (v->av.meshes[i].morph_count)
-            avatar_mesh_morph(&v->av.meshes[i]);
+            rf__avatar_mesh_morph(&v->av.meshes[i]);
 }
 
-int view_set_face(rf_view *v, const rf_take_meta *meta, const rf_face *face)
+int rf__view_set_face(rf_view *v, const rf_take_meta *meta, const rf_face *face)
 {
     int err;
     if (!meta->face_channel_count)
@@ -374,7 +374,7 @@ int view_set_face(rf_view *v, const rf_take_meta *meta, const rf_face *face)
 
 int rf_view_set_viseme(rf_view *v, int viseme, int64_t t_ns)
 {
-    int moved = mouth_viseme(&v->mouth, viseme, t_ns);
+    int moved = rf__mouth_viseme(&v->mouth, viseme, t_ns);
     if (moved < 0)
         return moved;
     if (moved) /* the blend went on to t_ns first (an earlier viseme's rest) */
@@ -384,7 +384,7 @@ int rf_view_set_viseme(rf_view *v, int viseme, int64_t t_ns)
 
 void rf_view_set_time(rf_view *v, int64_t t_ns)
 {
-    if (mouth_advance(&v->mouth, t_ns))
+    if (rf__mouth_advance(&v->mouth, t_ns))
         view_face_apply(v);
 }
 
@@ -393,7 +393,7 @@ int rf_view_set_frame(rf_view *v, const rf_take_meta *meta, const rf_frame *fram
     int err = 0, e;
     if ((frame->flags & RF_FRAME_BODY) && (e = view_set_body(v, meta, frame)) < 0)
         err = e;
-    if ((frame->flags & RF_FRAME_FACE) && (e = view_set_face(v, meta, &frame->face)) < 0)
+    if ((frame->flags & RF_FRAME_FACE) && (e = rf__view_set_face(v, meta, &frame->face)) < 0)
         err = e;
     return err;
 }
@@ -405,9 +405,9 @@ void rf_view_reset(rf_view *v)
     v->has_ref = 0;
     v->posed = 0;
     v->root_delta = rf_vec3_make(0, 0, 0);
-    poser_apply(&v->poser, &v->av, NULL, v->root_delta);
+    rf__poser_apply(&v->poser, &v->av, NULL, v->root_delta);
     v->tracked = 0;
-    mouth_init(&v->mouth);
+    rf__mouth_init(&v->mouth);
     view_face_apply(v);
 }
 
@@ -419,16 +419,16 @@ int rf_view_render(rf_view *v, uint8_t *bgra)
     rf_vec3 eye = rf_vec3_add(v->cam_target, rf_vec3_make(0, 0, v->cam_dist));
     float span = v->av.bmax.y - v->av.bmin.y;
     float zn = fmaxf(v->cam_dist * 0.02f, 1e-4f), zf = v->cam_dist * 4.0f + span * 4.0f;
-    rf_mat4 vp = rf_mat4_mul(view_mat4_perspective(VIEW_FOVY, aspect, zn, zf),
-                             view_mat4_look_at(eye, v->cam_target, rf_vec3_make(0, 1, 0)));
-    return gl_draw(v->gl, &v->av, v->poser.palette, vp, eye, v->opt.background, bgra);
+    rf_mat4 vp = rf_mat4_mul(rf__view_mat4_perspective(VIEW_FOVY, aspect, zn, zf),
+                             rf__view_mat4_look_at(eye, v->cam_target, rf_vec3_make(0, 1, 0)));
+    return rf__gl_draw(v->gl, &v->av, v->poser.palette, vp, eye, v->opt.background, bgra);
 }
 
 int rf_view_poll_events(rf_view *v)
 {
     for (;;) {
         const char *word = NULL;
-        if (gl_poll(v->gl, &word))
+        if (rf__gl_poll(v->gl, &word))
             return 1;
         if (!word)
             return 0;

@@ -74,23 +74,23 @@ struct rf_view {
 
 /* Poses the avatar from a pose of rig (a Mecanim rig refitted to a
  * performer performer_scale times the default one). */
-void view_pose_rig(rf_view *v, const rf_rig *rig, const rf_pose *pose, float performer_scale);
+void rf__view_pose_rig(rf_view *v, const rf_rig *rig, const rf_pose *pose, float performer_scale);
 /* Drives the morph targets from one face sample of a stream with meta. */
-int view_set_face(rf_view *v, const rf_take_meta *meta, const rf_face *face);
+int rf__view_set_face(rf_view *v, const rf_take_meta *meta, const rf_face *face);
 
 /* ---- viseme.c ---- */
 
 /* Links from the avatar's morph rules whose source is a mouth channel to
  * their targets, grouped by target; *out is the caller's to free. */
-int mouth_links(view_link **out, size_t *count, const avatar *av);
-void mouth_init(view_mouth *m);
+int rf__mouth_links(view_link **out, size_t *count, const avatar *av);
+void rf__mouth_init(view_mouth *m);
 /* Takes viseme as the target from t_ns (advancing the blend to t_ns
  * first): 1 when that moved m->now, 0, or RF_EINVAL outside 0..21 (m
  * untouched). */
-int mouth_viseme(view_mouth *m, int viseme, int64_t t_ns);
+int rf__mouth_viseme(view_mouth *m, int viseme, int64_t t_ns);
 /* Advances the blend to t_ns; 1 when m->now changed. */
-int mouth_advance(view_mouth *m, int64_t t_ns);
+int rf__mouth_advance(view_mouth *m, int64_t t_ns);
 /* 1 while visemes have some of the mouth. */
-int mouth_active(const view_mouth *m);
+int rf__mouth_active(const view_mouth *m);
 
 #endif

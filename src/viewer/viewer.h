@@ -94,35 +94,35 @@ typedef struct {
  * as view.h says, or Mecanim names matched as they are). rig is the
  * "mecanim" rig the poses come on.
  */
-int avatar_load(avatar *out, const char *path, const char *map_path, const rf_rig *rig);
+int rf__avatar_load(avatar *out, const char *path, const char *map_path, const rf_rig *rig);
 /* The built-in mannequin (builtin.c: the library's, mannequin.h), its
  * nodes the rig's bones: the one function to swap for another mesh source. */
-int avatar_mannequin(avatar *out, const rf_rig *rig);
+int rf__avatar_mannequin(avatar *out, const rf_rig *rig);
 /* The viewer's own figure (figure.c): ellipsoids with a drawn face. */
-int avatar_figure(avatar *out, const rf_rig *rig);
-void avatar_dispose(avatar *av);
-int avatar_find_node(const avatar *av, const char *name);
+int rf__avatar_figure(avatar *out, const rf_rig *rig);
+void rf__avatar_dispose(avatar *av);
+int rf__avatar_find_node(const avatar *av, const char *name);
 /* Helpers shared by avatar.c and figure.c. */
-void *avatar_calloc(size_t n, size_t size); /* NULL on overflow */
-void avatar_copy_name(char *dst, size_t size, const char *src);
-rf_mat4 avatar_mat4_translate(rf_vec3 t);
+void *rf__avatar_calloc(size_t n, size_t size); /* NULL on overflow */
+void rf__avatar_copy_name(char *dst, size_t size, const char *src);
+rf_mat4 rf__avatar_mat4_translate(rf_vec3 t);
 /* Palette index of (node, offset), added when new; RF_ERANGE when full. */
-int avatar_joint(avatar *av, int node, const rf_mat4 *offset);
-int avatar_add_rule(avatar *av, const char *target, const char *source, float gain);
+int rf__avatar_joint(avatar *av, int node, const rf_mat4 *offset);
+int rf__avatar_add_rule(avatar *av, const char *target, const char *source, float gain);
 /* Parses a map (view.h) into av (bone_node, rules). */
-int avatar_parse_map(avatar *av, const rf_rig *rig, const char *text, size_t len,
-                     const char *where);
+int rf__avatar_parse_map(avatar *av, const rf_rig *rig, const char *text, size_t len,
+                         const char *where);
 /* Takes a glTF file's skin bind pose as the rest pose of av's joints
  * (bind.c); returns the joints found (0 for another format). */
-int avatar_gltf_bind(avatar *av, const char *path);
+int rf__avatar_gltf_bind(avatar *av, const char *path);
 /* Recomputes a mesh's positions and normals from its morph weights. */
-void avatar_mesh_morph(av_mesh *m);
+void rf__avatar_mesh_morph(av_mesh *m);
 /* Skins the rest pose on the CPU to find the bounds (bmin, bmax). */
-void avatar_bounds(avatar *av, const rf_mat4 *palette);
+void rf__avatar_bounds(avatar *av, const rf_mat4 *palette);
 /* Bounds of the vertices that follow node top or a node under it, posed
  * by palette; returns how many there are (0: *lo and *hi untouched). */
-size_t avatar_bounds_under(const avatar *av, const rf_mat4 *palette, int top, rf_vec3 *lo,
-                           rf_vec3 *hi);
+size_t rf__avatar_bounds_under(const avatar *av, const rf_mat4 *palette, int top, rf_vec3 *lo,
+                               rf_vec3 *hi);
 
 /* ---- pose.c ---- */
 
@@ -137,42 +137,42 @@ typedef struct {
     int root_node; /* node of the rig's Hips, -1 */
 } av_poser;
 
-int poser_init(av_poser *p, const avatar *av, const rf_rig *rig);
-void poser_dispose(av_poser *p);
+int rf__poser_init(av_poser *p, const avatar *av, const rf_rig *rig);
+void rf__poser_dispose(av_poser *p);
 /*
  * Poses the avatar: world_rot holds the rig's rig->count world rotations
  * (NULL: the rest pose), root_delta the root's move in the avatar's units.
  * Fills global and palette.
  */
-void poser_apply(av_poser *p, const avatar *av, const rf_quat *world_rot, rf_vec3 root_delta);
+void rf__poser_apply(av_poser *p, const avatar *av, const rf_quat *world_rot, rf_vec3 root_delta);
 /* Posed world position of a node. */
-rf_vec3 poser_node_pos(const av_poser *p, int node);
+rf_vec3 rf__poser_node_pos(const av_poser *p, int node);
 
 /* ---- render.c ---- */
 
 typedef struct view_gl view_gl;
 
 /* want: 0 offscreen, 1 a window or fail, -1 a window when a display is there. */
-int gl_open(view_gl **out, int width, int height, int want, const char *title);
-void gl_close(view_gl *g);
-int gl_has_window(const view_gl *g);
-const char *gl_renderer(const view_gl *g);
-int gl_upload(view_gl *g, const avatar *av);
+int rf__gl_open(view_gl **out, int width, int height, int want, const char *title);
+void rf__gl_close(view_gl *g);
+int rf__gl_has_window(const view_gl *g);
+const char *rf__gl_renderer(const view_gl *g);
+int rf__gl_upload(view_gl *g, const avatar *av);
 /* Re-uploads the meshes marked dirty (morphs). */
-void gl_update(view_gl *g, avatar *av);
+void rf__gl_update(view_gl *g, avatar *av);
 /* Draws av with palette (av->joint_count entries) seen through viewproj
  * from eye; reads back BGRA top-down into out (may be NULL); shows it in
  * the window. */
-int gl_draw(view_gl *g, const avatar *av, const rf_mat4 *palette, rf_mat4 viewproj, rf_vec3 eye,
-            const float bg[3], uint8_t *out);
+int rf__gl_draw(view_gl *g, const avatar *av, const rf_mat4 *palette, rf_mat4 viewproj, rf_vec3 eye,
+                const float bg[3], uint8_t *out);
 /* Window events: camera words through word (NULL if none), 1 to quit. */
-int gl_poll(view_gl *g, const char **word);
+int rf__gl_poll(view_gl *g, const char **word);
 
 /* ---- shared math helpers (pose.c) ---- */
 
-rf_mat4 view_mat4_look_at(rf_vec3 eye, rf_vec3 target, rf_vec3 up);
-rf_mat4 view_mat4_perspective(float fovy, float aspect, float znear, float zfar);
-rf_quat view_mat4_rotation(rf_mat4 m);
-rf_vec3 view_mat4_translation(rf_mat4 m);
+rf_mat4 rf__view_mat4_look_at(rf_vec3 eye, rf_vec3 target, rf_vec3 up);
+rf_mat4 rf__view_mat4_perspective(float fovy, float aspect, float znear, float zfar);
+rf_quat rf__view_mat4_rotation(rf_mat4 m);
+rf_vec3 rf__view_mat4_translation(rf_mat4 m);
 
 #endif

@@ -114,7 +114,7 @@ static size_t mouth_link_pass(const avatar *av, view_link *links)
     return n;
 }
 
-int mouth_links(view_link **out, size_t *count, const avatar *av)
+int rf__mouth_links(view_link **out, size_t *count, const avatar *av)
 {
     size_t n = mouth_link_pass(av, NULL);
     view_link *links = calloc(n ? n : 1, sizeof *links);
@@ -128,7 +128,7 @@ int mouth_links(view_link **out, size_t *count, const avatar *av)
 
 /* ---- the blend ---- */
 
-void mouth_init(view_mouth *m)
+void rf__mouth_init(view_mouth *m)
 {
     memset(m, 0, sizeof *m);
 }
@@ -157,7 +157,7 @@ static void mouth_ramp(view_mouth *m, int64_t t, const float *target, float over
     m->ramp_ns = t;
 }
 
-int mouth_advance(view_mouth *m, int64_t t_ns)
+int rf__mouth_advance(view_mouth *m, int64_t t_ns)
 {
     if (m->clocked && t_ns < m->clock_ns)
         t_ns = m->clock_ns;
@@ -175,18 +175,18 @@ int mouth_advance(view_mouth *m, int64_t t_ns)
     return changed;
 }
 
-int mouth_viseme(view_mouth *m, int viseme, int64_t t_ns)
+int rf__mouth_viseme(view_mouth *m, int viseme, int64_t t_ns)
 {
     if (viseme < 0 || viseme >= RF_VISEME_COUNT)
         return mouth_bad(viseme);
-    int changed = mouth_advance(m, t_ns);
+    int changed = rf__mouth_advance(m, t_ns);
     mouth_ramp(m, m->clock_ns, mouth_rows[viseme], 1.0f);
     m->last_ns = m->clock_ns;
     m->speaking = 1;
     return changed;
 }
 
-int mouth_active(const view_mouth *m)
+int rf__mouth_active(const view_mouth *m)
 {
     return m->now[RF_VIEW_MOUTH_COUNT] > 0.0f;
 }

@@ -296,7 +296,7 @@ static int sv_pipe(int fds[2], int nonblock_read, int nonblock_write)
     return 0;
 }
 
-int server_voice_create(server_voice **out, const rf_server_options *opt)
+int rf__server_voice_create(server_voice **out, const rf_server_options *opt)
 {
     int err = 0;
     server_voice *v = calloc(1, sizeof *v);
@@ -355,14 +355,14 @@ int server_voice_create(server_voice **out, const rf_server_options *opt)
     }
 done:
     if (err < 0) {
-        server_voice_free(v);
+        rf__server_voice_free(v);
         return err;
     }
     *out = v;
     return 0;
 }
 
-int server_voice_start(server_voice *v)
+int rf__server_voice_start(server_voice *v)
 {
     if (!v->have_files || v->file_thread_on)
         return 0;
@@ -374,7 +374,7 @@ int server_voice_start(server_voice *v)
     return 0;
 }
 
-void server_voice_free(server_voice *v)
+void rf__server_voice_free(server_voice *v)
 {
     if (!v)
         return;
@@ -409,7 +409,7 @@ void server_voice_free(server_voice *v)
 
 /* ---- the loop's side ---- */
 
-int server_voice_fd(const server_voice *v)
+int rf__server_voice_fd(const server_voice *v)
 {
     return v->ev[0];
 }
@@ -434,7 +434,7 @@ static void sv_queue_log(server_voice *v, const char *what)
     sv_queue(v, &ev);
 }
 
-void server_voice_read(server_voice *v)
+void rf__server_voice_read(server_voice *v)
 {
     /* At most what the immediate queue takes; the rest waits in the pipe. */
     while (v->imm_count < SV_IMM_CAP) {
@@ -463,7 +463,7 @@ void server_voice_read(server_voice *v)
     }
 }
 
-int server_voice_next(server_voice *v, server_voice_event *ev, int64_t now)
+int rf__server_voice_next(server_voice *v, server_voice_event *ev, int64_t now)
 {
     if (v->mic_on && !rf_voice_listening(v->voice) && v->imm_count < SV_IMM_CAP) {
         /* The capture thread gave up (a device unplugged): say why, once.
@@ -487,14 +487,14 @@ int server_voice_next(server_voice *v, server_voice_event *ev, int64_t now)
     return 0;
 }
 
-int64_t server_voice_due_ns(const server_voice *v)
+int64_t rf__server_voice_due_ns(const server_voice *v)
 {
     if (v->imm_count)
         return 0;
     return v->vis_count ? v->vis[v->vis_head].due_ns : -1;
 }
 
-void server_voice_say(server_voice *v, const char *text)
+void rf__server_voice_say(server_voice *v, const char *text)
 {
     char req[SV_REQ_TEXT];
     if (!v->speak_thread_on || !text || !*text)
@@ -509,7 +509,7 @@ void server_voice_say(server_voice *v, const char *text)
         atomic_fetch_add(&v->lost, 1);
 }
 
-size_t server_voice_encode(uint8_t *buf, size_t cap, const server_voice_event *ev)
+size_t rf__server_voice_encode(uint8_t *buf, size_t cap, const server_voice_event *ev)
 {
     Reflecta__Protocol__CommandMessage cm;
     reflecta__protocol__command_message__init(&cm);

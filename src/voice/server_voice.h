@@ -13,8 +13,8 @@
  *     the loop writes without blocking, synthesises them, writes their
  *     visemes with the monotonic time each is due into the event pipe,
  *     plays the audio, and waits for it to end before the next text.
- *   - the loop: server_voice_read drains the event pipe (non-blocking) into
- *     a private queue; server_voice_next hands out commands at once and
+ *   - the loop: rf__server_voice_read drains the event pipe (non-blocking) into
+ *     a private queue; rf__server_voice_next hands out commands at once and
  *     visemes when they are due.
  * Every pipe record is shorter than PIPE_BUF, so writers never interleave.
  */
@@ -54,29 +54,29 @@ typedef struct {
  * Loads the recogniser (and, with opt->speak, the speech engine), reads
  * the voice files and, without files, starts listening to the microphone.
  * Fails with a message naming the file, device or model at fault. On
- * success *out owns the threads and pipes (server_voice_free).
+ * success *out owns the threads and pipes (rf__server_voice_free).
  */
-int server_voice_create(server_voice **out, const rf_server_options *opt);
+int rf__server_voice_create(server_voice **out, const rf_server_options *opt);
 
 /* Starts playing the voice files (once; nothing for the microphone).
  * Called by the loop when the stream starts. 0 or RF_ENOMEM. */
-int server_voice_start(server_voice *v);
+int rf__server_voice_start(server_voice *v);
 
 /* The descriptor the loop polls for POLLIN. */
-int server_voice_fd(const server_voice *v);
+int rf__server_voice_fd(const server_voice *v);
 
 /* Drains the event pipe without blocking. */
-void server_voice_read(server_voice *v);
+void rf__server_voice_read(server_voice *v);
 
 /* The next event due at now: 1 with *ev, 0 when none. */
-int server_voice_next(server_voice *v, server_voice_event *ev, int64_t now);
+int rf__server_voice_next(server_voice *v, server_voice_event *ev, int64_t now);
 
 /* CLOCK_MONOTONIC of the next viseme waiting, or -1. */
-int64_t server_voice_due_ns(const server_voice *v);
+int64_t rf__server_voice_due_ns(const server_voice *v);
 
 /* Asks the speaker to say text (nothing without speak). Never blocks: a
  * text that does not fit the request pipe is dropped (and counted). */
-void server_voice_say(server_voice *v, const char *text);
+void rf__server_voice_say(server_voice *v, const char *text);
 
 /*
  * Encodes the CommandMessage for a command (CommandType VoiceCommand,
@@ -84,9 +84,9 @@ void server_voice_say(server_voice *v, const char *text);
  * Viseme, Sequence = index, TimeUs = t_us, SendMonoNs = due_ns), without
  * length prefix, into buf. Returns its size, or 0 when cap is too small.
  */
-size_t server_voice_encode(uint8_t *buf, size_t cap, const server_voice_event *ev);
+size_t rf__server_voice_encode(uint8_t *buf, size_t cap, const server_voice_event *ev);
 
 /* Stops the threads (waiting for a confirmation being played) and frees. */
-void server_voice_free(server_voice *v);
+void rf__server_voice_free(server_voice *v);
 
 #endif

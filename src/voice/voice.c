@@ -578,7 +578,7 @@ static int voice_frame(rf_voice *v, const int16_t *f)
     return rc;
 }
 
-int voice_feed_impl(rf_voice *v, const int16_t *samples, size_t n)
+int rf__voice_feed_impl(rf_voice *v, const int16_t *samples, size_t n)
 {
     int events = 0, rc;
     while (n > 0) {
@@ -607,10 +607,10 @@ int rf_voice_feed(rf_voice *v, const int16_t *samples, size_t n)
         return rf_error_set(RF_EINVAL, NULL, 0, 0, "rf_voice_feed: no decoder or samples");
     if (v->thread_on)
         return rf_error_set(RF_EINVAL, NULL, 0, 0, "rf_voice_feed: the listen thread feeds it");
-    return voice_feed_impl(v, samples, n);
+    return rf__voice_feed_impl(v, samples, n);
 }
 
-int voice_flush_impl(rf_voice *v)
+int rf__voice_flush_impl(rf_voice *v)
 {
     int err;
     if (v->in_speech && v->part_len) {
@@ -626,5 +626,5 @@ int rf_voice_flush(rf_voice *v)
 {
     if (v->thread_on)
         return rf_error_set(RF_EINVAL, NULL, 0, 0, "rf_voice_flush: the listen thread feeds it");
-    return voice_flush_impl(v);
+    return rf__voice_flush_impl(v);
 }

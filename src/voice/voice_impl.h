@@ -90,7 +90,7 @@ struct rf_voice {
 
 /* voice.c: feeds samples to the endpointer (decoding each utterance it
  * ends) and ends the one in progress; the caller holds no lock. */
-int voice_feed_impl(rf_voice *v, const int16_t *samples, size_t n);
-int voice_flush_impl(rf_voice *v);
+int rf__voice_feed_impl(rf_voice *v, const int16_t *samples, size_t n);
+int rf__voice_flush_impl(rf_voice *v);
 
 #endif

@@ -70,10 +70,10 @@ int rf_voice_recognize_file(rf_voice *v, const char *path, rf_voice_event_list *
     v->floor_db = EP_ABS_DB - EP_REL_DB;
     v->collect = out;
     v->collect_err = 0;
-    err = voice_feed_impl(v, pcm.samples, pcm.count);
+    err = rf__voice_feed_impl(v, pcm.samples, pcm.count);
     if (err >= 0) {
         events = err;
-        err = voice_flush_impl(v);
+        err = rf__voice_flush_impl(v);
         if (err >= 0)
             events += err;
     }
@@ -119,7 +119,7 @@ static void *voice_file_thread(void *arg)
     clock_gettime(CLOCK_MONOTONIC, &due);
     for (size_t at = 0; at < v->file.count && !atomic_load(&v->stop); at += chunk) {
         size_t n = v->file.count - at < chunk ? v->file.count - at : chunk;
-        int rc = voice_feed_impl(v, v->file.samples + at, n);
+        int rc = rf__voice_feed_impl(v, v->file.samples + at, n);
         if (rc < 0) {
             voice_thread_fail(v, rc);
             break;
@@ -133,7 +133,7 @@ static void *voice_file_thread(void *arg)
             ;
     }
     if (!v->thread_code) {
-        int rc = voice_flush_impl(v);
+        int rc = rf__voice_flush_impl(v);
         if (rc < 0)
             voice_thread_fail(v, rc);
     }
@@ -156,14 +156,14 @@ static void *voice_mic_thread(void *arg)
             }
             continue;
         }
-        int rc = voice_feed_impl(v, buf, (size_t)got);
+        int rc = rf__voice_feed_impl(v, buf, (size_t)got);
         if (rc < 0) {
             voice_thread_fail(v, rc);
             break;
         }
     }
     if (!v->thread_code) {
-        int rc = voice_flush_impl(v);
+        int rc = rf__voice_flush_impl(v);
         if (rc < 0)
             voice_thread_fail(v, rc);
     }
