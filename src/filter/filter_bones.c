@@ -39,8 +39,8 @@ static int joint_ok(const rf_joint *jt)
            rf_vec3_is_finite(jt->pos);
 }
 
-int offline_bone_plausibility(const rf_chain *c, const rf_take *take, const track_ref *refs,
-                              size_t n, uint8_t *plaus)
+int rf__offline_bone_plausibility(const rf_chain *c, const rf_take *take, const track_ref *refs,
+                                  size_t n, uint8_t *plaus)
 {
     size_t jc = c->joint_count;
     uint8_t *seen = calloc(n * jc, 1);

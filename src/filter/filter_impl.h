@@ -212,7 +212,7 @@ typedef struct {
 
 /* filter_bones.c: plaus[i * joint_count + j] = 1 when joint j's sample at
  * step i keeps its bones' lengths (never an outlier then). */
-int offline_bone_plausibility(const rf_chain *c, const rf_take *take, const track_ref *refs,
-                              size_t n, uint8_t *plaus);
+int rf__offline_bone_plausibility(const rf_chain *c, const rf_take *take, const track_ref *refs,
+                                  size_t n, uint8_t *plaus);
 
 #endif

@@ -546,7 +546,7 @@ static int offline_track(rf_chain *c, const filter_stage *s, rf_take *take, off_
             free(keep);
             return rf_error_set(RF_ENOMEM, ERR_WHERE, 0, 0, "out of memory for %zu frames", n);
         }
-        if ((err = offline_bone_plausibility(c, take, refs, n, plaus)) < 0) {
+        if ((err = rf__offline_bone_plausibility(c, take, refs, n, plaus)) < 0) {
             free(plaus);
             free(keep);
             return err;
