@@ -9,10 +9,10 @@
 #     (the issue's target); at 90 degrees at most 5.0 cm (what main reaches
 #     today: the issue's 2 cm is not met yet there, see RESULTS.md);
 #   - the smoother lowers the true error against --filter none on both;
-#   - with ../shared/data: on Ges03 and Ges06 (fast arms) the default export
-#     adds at most 3 mm mean to --filter none against the capture, and the
-#     smoother rejects at most 25 outliers on Ges06 (it rejected 30 fast-arm
-#     samples before).
+#   - on Ges06 (fast arms; vendored in tests/data) and, with ../shared/data,
+#     Ges03, the default export adds at most 3 mm mean to --filter none
+#     against the capture, and the smoother rejects at most 25 outliers on
+#     Ges06 (it rejected 30 samples of the fast arms before).
 set -u
 BIN=${RF_BIN:?RF_BIN not set}
 SRC=${RF_SRC:?RF_SRC not set}
@@ -73,39 +73,41 @@ for view in 45 90; do
     fi
 done
 
-if [ -n "$SHARED" ] && [ -d "$SHARED/kinect2_csv" ]; then
-    for name in Ges03_drawlines Ges06_chickenwing; do
-        f=$SHARED/kinect2_csv/$name.csv
-        c=$TMP/$name
-        if ! "$BIN" convert "$f" "$c.bvh" --rig kinect >"$c.log" 2>&1 ||
-            ! "$BIN" convert -q "$f" "$c.none.bvh" --rig kinect --filter none ||
-            ! "$SCORE" "$c.bvh" "$f" >"$c.score" || ! "$SCORE" "$c.none.bvh" "$f" >"$c.none.score"; then
-            echo "FAIL: converting or scoring $name"
-            fail=1
-            continue
-        fi
-        d=$(mean_of "$c.score")
-        n=$(mean_of "$c.none.score")
-        added=$(awk -v d="$d" -v n="$n" 'BEGIN {printf "%.2f", (d - n) * 10}')
-        if le "$added" 3.0; then
-            echo "ok   $name: the smoother adds $added mm to the error against the capture ($n -> $d cm)"
-        else
-            echo "FAIL $name: the smoother adds $added mm > 3 mm ($n -> $d cm)"
-            fail=1
-        fi
-        outliers=$(grep -o '[0-9]* outliers rejected' "$c.log" | grep -o '^[0-9]*')
-        if [ "$name" = Ges06_chickenwing ]; then
-            if le "${outliers:-x}" 25; then
-                echo "ok   $name: $outliers outliers rejected"
-            else
-                echo "FAIL $name: ${outliers:-no count of} outliers rejected (> 25: fast arms taken for glitches)"
-                fail=1
-            fi
-        fi
-    done
+caps=("$DATA/Ges06_chickenwing.csv")
+if [ -n "$SHARED" ] && [ -f "$SHARED/kinect2_csv/Ges03_drawlines.csv" ]; then
+    caps+=("$SHARED/kinect2_csv/Ges03_drawlines.csv")
 else
-    echo "note: $SHARED/kinect2_csv not found; the captures' checks skipped"
+    echo "note: $SHARED/kinect2_csv not found; Ges03 not checked"
 fi
+for f in "${caps[@]}"; do
+    name=$(basename "$f" .csv)
+    c=$TMP/$name
+    if ! "$BIN" convert "$f" "$c.bvh" --rig kinect >"$c.log" 2>&1 ||
+        ! "$BIN" convert -q "$f" "$c.none.bvh" --rig kinect --filter none ||
+        ! "$SCORE" "$c.bvh" "$f" >"$c.score" || ! "$SCORE" "$c.none.bvh" "$f" >"$c.none.score"; then
+        echo "FAIL: converting or scoring $name"
+        fail=1
+        continue
+    fi
+    d=$(mean_of "$c.score")
+    n=$(mean_of "$c.none.score")
+    added=$(awk -v d="$d" -v n="$n" 'BEGIN {printf "%.2f", (d - n) * 10}')
+    if le "$added" 3.0; then
+        echo "ok   $name: the smoother adds $added mm to the error against the capture ($n -> $d cm)"
+    else
+        echo "FAIL $name: the smoother adds $added mm > 3 mm ($n -> $d cm)"
+        fail=1
+    fi
+    outliers=$(grep -o '[0-9]* outliers rejected' "$c.log" | grep -o '^[0-9]*')
+    if [ "$name" = Ges06_chickenwing ]; then
+        if le "${outliers:-x}" 25; then
+            echo "ok   $name: $outliers outliers rejected"
+        else
+            echo "FAIL $name: ${outliers:-no count of} outliers rejected (> 25: fast arms taken for glitches)"
+            fail=1
+        fi
+    fi
+done
 
 if [ $fail != 0 ]; then
     echo "it_solve_truth: FAILED"

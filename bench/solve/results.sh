@@ -40,7 +40,8 @@ captures=()
 if [ -d "$data/kinect2_csv" ]; then
     for f in "$data"/kinect2_csv/*.csv; do captures+=("$f"); done
 fi
-fixtures=("$root/tests/data/Ges01_wavehand.csv" "$root/tests/data/kinect_small.csv"
+fixtures=("$root/tests/data/Ges01_wavehand.csv" "$root/tests/data/Ges06_chickenwing.csv"
+    "$root/tests/data/kinect_small.csv"
     "$root/tests/data/ntu_pose.skeleton" "$root/tests/data/one_body.skeleton"
     "$root/tests/data/two_bodies.skeleton")
 noise=()

@@ -197,15 +197,21 @@ int main(int argc, char **argv)
     char msg[512];
     rf_bvh bvh;
     rf_take ref;
-    if (rf_bvh_read_file(&bvh, bvh_path) < 0 ||
-        rf_take_read_file(&ref, ref_path, RF_FMT_UNKNOWN) < 0) {
+    if (rf_bvh_read_file(&bvh, bvh_path) < 0) {
         fprintf(stderr, TOOL ": %s\n", rf_error_format(msg, sizeof msg));
+        return 1;
+    }
+    if (rf_take_read_file(&ref, ref_path, RF_FMT_UNKNOWN) < 0) {
+        fprintf(stderr, TOOL ": %s\n", rf_error_format(msg, sizeof msg));
+        rf_bvh_dispose(&bvh);
         return 1;
     }
     uint64_t ids[RF_MAX_BODIES * 8];
     size_t nid = rf_take_body_ids(&ref, ids, sizeof ids / sizeof ids[0]);
     if (body < 0 || (size_t)body >= nid) {
         fprintf(stderr, TOOL ": %s has %zu bodies; no body %d\n", ref_path, nid, body);
+        rf_take_dispose(&ref);
+        rf_bvh_dispose(&bvh);
         return 1;
     }
     int map[NJ];
@@ -217,6 +223,8 @@ int main(int argc, char **argv)
         if (map[k] < 0) {
             fprintf(stderr, TOOL ": %s has no bone %s (export with --rig kinect)\n", bvh_path,
                     rf_kinect_joint_name(k));
+            rf_take_dispose(&ref);
+            rf_bvh_dispose(&bvh);
             return 1;
         }
     }
@@ -244,6 +252,13 @@ int main(int argc, char **argv)
     }
     if (n < 10) {
         fprintf(stderr, TOOL ": only %zu joint samples to compare\n", n);
+        free(fk);
+        free(ours);
+        free(src);
+        free(dst);
+        free(joint_of);
+        rf_take_dispose(&ref);
+        rf_bvh_dispose(&bvh);
         return 1;
     }
     double r[3][3], t[3];

@@ -166,7 +166,36 @@ typedef struct {
     const char *second;
     uint64_t seed;
     int keep_rot;
+    int clean; /* the truth itself: no noise, lengths kept, nothing hidden */
 } make_opts;
+
+/* The take of tr as it is: every frame, every joint Tracked. */
+static void clean_make(noisy *nz, const truth *tr)
+{
+    rf_take_meta meta;
+    rf_take_meta_init_kinect(&meta);
+    meta.nominal_fps = (float)FPS;
+    rf_take_init(&nz->take, &meta);
+    nz->src = malloc(tr->n * sizeof *nz->src);
+    nz->state = NULL;
+    nz->spike = NULL;
+    nz->spikes = nz->gaps = nz->inferred = 0;
+    rf_frame fr;
+    rf_frame_init(&fr, NJ);
+    for (size_t i = 0; i < tr->n; i++) {
+        rf_frame_clear(&fr);
+        fr.t_us = (int64_t)llround((double)i / FPS * 1e6);
+        fr.flags = RF_FRAME_BODY;
+        rf_body *b = rf_frame_add_body(&fr, BODY_ID_BASE);
+        for (int k = 0; k < NJ; k++) {
+            b->joints[k].pos = tr->pos[i * NJ + k];
+            b->joints[k].state = RF_TRACK_TRACKED;
+        }
+        nz->src[i] = i;
+        rf_take_append(&nz->take, &fr);
+    }
+    rf_frame_dispose(&fr);
+}
 
 static rf_vec3 rot_y(rf_vec3 p, rf_vec3 c, double deg)
 {
@@ -385,6 +414,8 @@ static int make(const char *bvh, const char *take_path, const char *truth_path, 
         return 1;
     }
     bone_measure(&bm, &nm, csv, ncsv);
+    if (o->clean)
+        memset(bm.sd, 0, sizeof bm.sd);
     rng ^= o->seed * 0x9e3779b97f4a7c15ull;
     int np = o->variant == 2 ? 2 : 1;
     truth tr[MAX_PERFORM];
@@ -472,7 +503,7 @@ static int make(const char *bvh, const char *take_path, const char *truth_path, 
                                  sqrt(1.0 - HIDE_RHO * HIDE_RHO) * grand() * HIDE_BIAS / sqrt(3.0));
                 }
                 double gap;
-                if (!hidden(all, np, p, k, &gap))
+                if (o->clean || !hidden(all, np, p, k, &gap))
                     continue;
                 hid[(i * np + (size_t)p) * NJ + (size_t)k] = 1;
                 hidden_count++;
@@ -489,7 +520,10 @@ static int make(const char *bvh, const char *take_path, const char *truth_path, 
         noise_model m = nm;
         if (p)
             m.drop = 0.0;
-        noisy_make(&nz[p], &meas[p], &m);
+        if (o->clean)
+            clean_make(&nz[p], &meas[p]);
+        else
+            noisy_make(&nz[p], &meas[p], &m);
     }
     rf_take_meta meta;
     rf_take_meta_init_kinect(&meta);
@@ -627,6 +661,8 @@ static void usage(FILE *fp)
             "  --seconds S     only the first S seconds\n"
             "  --seed N        random numbers (default 0)\n"
             "  --orientations  keep synth.c's orientations (CMU bone frames, not Kinect's)\n"
+            "  --clean         the truth itself as the take: no noise, no length variation,\n"
+            "                  nothing hidden (the solve's structural error alone)\n"
             "motion: a procedural truth with the CMU hierarchy (wave, reach across, fast arm\n"
             "swing, squat), for runs without the CMU files.\n"
             "model: prints the bone-length variation measured on the captures.\n"
@@ -643,7 +679,7 @@ int main(int argc, char **argv)
     char **csv = calloc((size_t)argc, sizeof *csv);
     const char *pos[3] = {NULL, NULL, NULL};
     int ncsv = 0, npos = 0;
-    make_opts o = {0, 0, 0.0, NULL, 0, 0};
+    make_opts o = {0, 0, 0.0, NULL, 0, 0, 0};
     for (int i = 2; i < argc; i++) {
         const char *a = argv[i];
         int more = i + 1 < argc;
@@ -681,6 +717,8 @@ int main(int argc, char **argv)
             o.seed = strtoull(argv[++i], NULL, 10);
         } else if (!strcmp(a, "--orientations")) {
             o.keep_rot = 1;
+        } else if (!strcmp(a, "--clean")) {
+            o.clean = 1;
         } else if (a[0] == '-' && a[1]) {
             fprintf(stderr, TOOL ": unknown option %s (see --help)\n", a);
             free(csv);
