@@ -10,7 +10,9 @@
  *             export path
  *
  * Prints key=value lines: ns per frame (median over --reps passes over the
- * take) for each, on the "mecanim" rig, and the ratios to single.
+ * take) for each, on the "mecanim" rig, and the ratios to single; for the
+ * live path also the thread's CPU time per frame (live_cpu_ns), which a
+ * busy machine does not inflate by the time spent waiting for a core.
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -29,6 +31,15 @@ static double now_ns(void)
     return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
 }
 
+/* CPU time of this thread: what the solve costs without the time spent
+ * waiting for a core on a busy machine. */
+static double cpu_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
+}
+
 static int cmp_double(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
@@ -41,17 +52,18 @@ static double median(double *v, int n)
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-static int pass_live(const rf_take *take, const char *rig, double *ns)
+static int pass_live(const rf_take *take, const char *rig, double *ns, double *cpu)
 {
     rf_live_solver *ls;
     int err = rf_live_solver_create(&ls, &take->meta, rig, NULL);
     if (err < 0)
         return err;
     rf_pose pose;
-    double t0 = now_ns();
+    double t0 = now_ns(), c0 = cpu_ns();
     for (size_t f = 0; f < take->count && err >= 0; f++)
         err = rf_live_solver_update(ls, &take->frames[f], 0, &pose);
     *ns = (now_ns() - t0) / (double)take->count;
+    *cpu = (cpu_ns() - c0) / (double)take->count;
     rf_live_solver_free(ls);
     return err < 0 ? err : 0;
 }
@@ -115,10 +127,11 @@ int main(int argc, char **argv)
     }
     double *live = malloc((size_t)reps * sizeof *live),
            *single = malloc((size_t)reps * sizeof *single),
-           *whole = malloc((size_t)reps * sizeof *whole);
-    int err = live && single && whole ? 0 : RF_ENOMEM;
+           *whole = malloc((size_t)reps * sizeof *whole),
+           *live_cpu = malloc((size_t)reps * sizeof *live_cpu);
+    int err = live && single && whole && live_cpu ? 0 : RF_ENOMEM;
     for (int r = 0; r < reps && err >= 0; r++) {
-        if ((err = pass_live(&take, rig, &live[r])) < 0 ||
+        if ((err = pass_live(&take, rig, &live[r], &live_cpu[r])) < 0 ||
             (err = pass_single(&take, rig, id, &single[r])) < 0)
             break;
         err = pass_take(&take, rig, id, &whole[r]);
@@ -130,11 +143,13 @@ int main(int argc, char **argv)
     double l = median(live, reps), s = median(single, reps), w = median(whole, reps);
     printf("file=%s\nframes=%zu\nrig=%s\nreps=%d\n", path, take.count, rig, reps);
     printf("live_ns=%.0f\nsingle_ns=%.0f\ntake_ns=%.0f\n", l, s, w);
+    printf("live_cpu_ns=%.0f\n", median(live_cpu, reps));
     printf("live_over_single=%.2f\ntake_over_single=%.2f\n", l / s, w / s);
     printf("live_share_of_30fps=%.3f\n", l / (1e9 / 30.0) * 100.0);
     free(live);
     free(single);
     free(whole);
+    free(live_cpu);
     rf_take_dispose(&take);
     return 0;
 }

@@ -748,6 +748,23 @@ void rf_motion_dispose(rf_motion *m)
     memset(m, 0, sizeof *m);
 }
 
+/* rf_rig_init, from a copy made once per thread (the live solve asks for
+ * the same rig every frame, and building one names every bone). */
+static int rig_builtin(rf_rig *rig, const char *name)
+{
+    static _Thread_local rf_rig cache[4];
+    static _Thread_local int cached;
+    for (int i = 0; i < cached; i++)
+        if (strcmp(cache[i].name, name) == 0) {
+            *rig = cache[i];
+            return 0;
+        }
+    int err = rf_rig_init(rig, name);
+    if (err == 0 && cached < 4)
+        cache[cached++] = *rig;
+    return err;
+}
+
 /* Weights of a captured joint in the fit: by tracking state, and less
  * where a filter bridged it. */
 #define FIT_W_TRACKED  1.0f
@@ -821,7 +838,7 @@ int rf__solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const 
         goto done;
     }
     if (kinect) {
-        if ((err = rf_rig_init(&m.rig, rig_name ? rig_name : "kinect")) < 0)
+        if ((err = rig_builtin(&m.rig, rig_name ? rig_name : "kinect")) < 0)
             goto done;
         if (opt->rest) {
             memcpy(m.rest, opt->rest, sizeof m.rest);

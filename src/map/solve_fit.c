@@ -29,9 +29,9 @@
 #include "solve_priv.h"
 
 /* Huber scale of the loss, metres. */
-#define FIT_HUBER_M 0.05
-/* Damping of every rotation (m^2 per rad^2): a lever of 1.4 cm. */
-#define FIT_DAMP_M2 2e-4
+#define FIT_HUBER_M 0.03
+/* Damping of every rotation (m^2 per rad^2): a lever of 3 cm. */
+#define FIT_DAMP_M2 1e-3
 /* A bone the direction solve held or interpolated (its joints lost)
  * stays held: a damping that no joint outweighs. */
 #define FIT_HOLD_M2 1e2
@@ -76,49 +76,112 @@ int rf__fit_init(rf__fit_model *fm, const rf_rig *rig)
         fm->ntanc[i] = (int8_t)n;
     }
     fm->dim = 3 + 3 * fm->np;
+    for (size_t b = 0; b < rig->count; b++) {
+        int target = 0;
+        for (int i = 0; i < fm->nt; i++)
+            target |= fm->tbone[i] == (int)b;
+        if (fm->pidx[b] >= 0 || target)
+            fm->fk[fm->nfk++] = (int16_t)b;
+    }
+    /* Block positions, children first: moving bone q at np - 1 - q, the
+     * translation last (at np), an ancestor of every block. */
+    for (int q = 0; q < fm->np; q++) {
+        int P = fm->np - 1 - q;
+        for (int a = rig->bones[fm->pbone[q]].parent; a >= 0; a = rig->bones[a].parent)
+            if (fm->pidx[a] >= 0 && fm->nanc[P] < RF__FIT_MAX_DEPTH) {
+                int A = fm->np - 1 - fm->pidx[a];
+                fm->anc[P][fm->nanc[P]++] = (int8_t)A;
+                fm->desc[A][fm->ndesc[A]++] = (int8_t)P;
+            }
+        fm->anc[P][fm->nanc[P]++] = (int8_t)fm->np;
+        fm->desc[fm->np][fm->ndesc[fm->np]++] = (int8_t)P;
+    }
     return fm->np > 0;
 }
 
-/* Cholesky solve of the dim x dim system a x = b (a is overwritten);
- * returns 0 when a is not positive definite. */
-static int cholesky_solve(double *a, double *b, int dim, int stride)
+/*
+ * Solves h x = b in place (x in b) by a Cholesky factorization that follows
+ * the rig's tree. Block P (3 unknowns) couples only with its ancestors and
+ * descendants (two bones move a common joint only when one is above the
+ * other) and with the translation, the last block; the blocks are ordered
+ * children first, so the factor has no fill beyond that pattern and only
+ * those entries are computed. Entries outside it are zero in h and stay
+ * zero. Returns 0 when h is not positive definite.
+ */
+static int tree_cholesky_solve(const rf__fit_model *fm, double *h, double *b, int stride)
 {
-    for (int j = 0; j < dim; j++) {
-        double d = a[j * stride + j];
-        for (int k = 0; k < j; k++)
-            d -= a[j * stride + k] * a[j * stride + k];
-        if (!(d > 1e-18))
-            return 0;
-        d = sqrt(d);
-        a[j * stride + j] = d;
-        for (int i = j + 1; i < dim; i++) {
-            double s = a[i * stride + j];
-            for (int k = 0; k < j; k++)
-                s -= a[i * stride + k] * a[j * stride + k];
-            a[i * stride + j] = s / d;
+    int dim = fm->dim;
+    for (int P = 0; P <= fm->np; P++) {
+        const int8_t *desc = fm->desc[P];
+        int nd = fm->ndesc[P];
+        for (int c = 0; c < 3; c++) {
+            int j = 3 * P + c;
+            double *lj = &h[j * stride];
+            double d = lj[j];
+            for (int q = 0; q < nd; q++)
+                for (int k = 3 * desc[q]; k < 3 * desc[q] + 3; k++)
+                    d -= lj[k] * lj[k];
+            for (int k = 3 * P; k < j; k++)
+                d -= lj[k] * lj[k];
+            if (!(d > 1e-18))
+                return 0;
+            d = sqrt(d);
+            lj[j] = d;
+            /* Rows below: the rest of this block, then the ancestors. */
+            for (int a = -1; a < fm->nanc[P]; a++) {
+                int i0 = a < 0 ? j + 1 : 3 * fm->anc[P][a];
+                int i1 = a < 0 ? 3 * P + 3 : i0 + 3;
+                for (int i = i0; i < i1; i++) {
+                    double *li = &h[i * stride];
+                    double s = li[j];
+                    for (int q = 0; q < nd; q++)
+                        for (int k = 3 * desc[q]; k < 3 * desc[q] + 3; k++)
+                            s -= li[k] * lj[k];
+                    for (int k = 3 * P; k < j; k++)
+                        s -= li[k] * lj[k];
+                    li[j] = s / d;
+                }
+            }
         }
     }
     for (int i = 0; i < dim; i++) {
         double s = b[i];
         for (int k = 0; k < i; k++)
-            s -= a[i * stride + k] * b[k];
-        b[i] = s / a[i * stride + i];
+            s -= h[i * stride + k] * b[k];
+        b[i] = s / h[i * stride + i];
     }
     for (int i = dim - 1; i >= 0; i--) {
         double s = b[i];
         for (int k = i + 1; k < dim; k++)
-            s -= a[k * stride + i] * b[k];
-        b[i] = s / a[i * stride + i];
+            s -= h[k * stride + i] * b[k];
+        b[i] = s / h[i * stride + i];
     }
     return 1;
 }
 
-/* Adds w * A^T B for the 3x3 blocks of rows r, columns c (upper part). */
-static void add_block(double *h, int stride, int r, int c, const double m[9], double w)
+/* FK of the bones the fit reads: the moving bones and the targets. */
+static void fit_fk(const rf__fit_model *fm, const rf_pose *pose, rf_vec3 *pos, rf_quat *wrot)
+{
+    const rf_rig *rig = fm->rig;
+    for (int i = 0; i < fm->nfk; i++) {
+        int b = fm->fk[i], p = rig->bones[b].parent;
+        const rf_rig_bone *bone = &rig->bones[b];
+        if (p < 0) {
+            pos[b] = rf_vec3_add(pose->root, bone->offset);
+            wrot[b] = pose->local[b];
+        } else {
+            pos[b] = rf_vec3_add(pos[p], rf_quat_rotate(wrot[p], bone->offset));
+            wrot[b] = rf_quat_mul(wrot[p], pose->local[b]);
+        }
+    }
+}
+
+/* Adds w * m to the 3x3 block at rows r, columns c (transposed: m^T). */
+static void add_block(double *h, int stride, int r, int c, const double m[9], double w, int tr)
 {
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++)
-            h[(r + i) * stride + c + j] += w * m[i * 3 + j];
+            h[(r + i) * stride + c + j] += w * (tr ? m[j * 3 + i] : m[i * 3 + j]);
 }
 
 double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *target,
@@ -130,12 +193,12 @@ double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *targe
     rf_vec3 pos[RF_MAX_JOINTS];
     rf_quat wrot[RF_MAX_JOINTS];
     const rf_rig *rig = fm->rig;
-    int dim = fm->dim;
+    int dim = fm->dim, np = fm->np, T = 3 * np;
     double cost = 0.0;
-    if (fm->np == 0)
+    if (np == 0)
         return 0.0;
-    for (int it = 0; it <= iterations; it++) {
-        rf_rig_fk(rig, pose, pos, wrot);
+    for (int it = 0; it < iterations; it++) {
+        fit_fk(fm, pose, pos, wrot);
         cost = 0.0;
         int used = 0;
         for (int i = 0; i < dim; i++) {
@@ -151,38 +214,37 @@ double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *targe
             double r[3] = {p.x - target[k].x, p.y - target[k].y, p.z - target[k].z};
             double e = sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
             cost += w * (e <= FIT_HUBER_M ? 0.5 * e * e : FIT_HUBER_M * (e - 0.5 * FIT_HUBER_M));
-            if (it == iterations)
-                continue;
             if (e > FIT_HUBER_M)
                 w *= FIT_HUBER_M / e;
             used++;
-            /* Lever arms from the ancestors' origins. */
+            /* Lever arms from the ancestors' origins, and their rows. */
             double u[RF__FIT_MAX_DEPTH][3];
+            int row[RF__FIT_MAX_DEPTH];
             int na = fm->ntanc[i];
             for (int a = 0; a < na; a++) {
-                rf_vec3 o = pos[fm->pbone[fm->tanc[i][a]]];
+                int q = fm->tanc[i][a];
+                rf_vec3 o = pos[fm->pbone[q]];
                 u[a][0] = p.x - o.x;
                 u[a][1] = p.y - o.y;
                 u[a][2] = p.z - o.z;
+                row[a] = 3 * (np - 1 - q);
             }
             /* Translation: J = I. */
             for (int c = 0; c < 3; c++) {
-                h[c * S + c] += w;
-                g[c] += w * r[c];
+                h[(T + c) * S + T + c] += w;
+                g[T + c] += w * r[c];
             }
             for (int a = 0; a < na; a++) {
-                int ra = 3 + 3 * fm->tanc[i][a];
+                int ra = row[a];
                 const double *ua = u[a];
                 /* J_a = -[u]x: J_a^T r = u x r; J_t^T J_a = -[u]x. */
                 g[ra + 0] += w * (ua[1] * r[2] - ua[2] * r[1]);
                 g[ra + 1] += w * (ua[2] * r[0] - ua[0] * r[2]);
                 g[ra + 2] += w * (ua[0] * r[1] - ua[1] * r[0]);
                 double tj[9] = {0, ua[2], -ua[1], -ua[2], 0, ua[0], ua[1], -ua[0], 0};
-                add_block(h, S, 0, ra, tj, w);
+                add_block(h, S, T, ra, tj, w, 0);
+                add_block(h, S, ra, T, tj, w, 1);
                 for (int b = 0; b < na; b++) {
-                    int rb = 3 + 3 * fm->tanc[i][b];
-                    if (rb < ra)
-                        continue;
                     const double *vb = u[b];
                     /* J_a^T J_b = (u.v) I - v u^T. */
                     double d = ua[0] * vb[0] + ua[1] * vb[1] + ua[2] * vb[2];
@@ -190,32 +252,29 @@ double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *targe
                     for (int x = 0; x < 3; x++)
                         for (int y = 0; y < 3; y++)
                             m[x * 3 + y] = (x == y ? d : 0.0) - vb[x] * ua[y];
-                    add_block(h, S, ra, rb, m, w);
+                    add_block(h, S, ra, row[b], m, w, 0);
                 }
             }
         }
-        if (it == iterations || used == 0)
+        if (used == 0)
             break;
-        /* Mirror the upper part, damp, solve H d = -g. */
-        for (int i = 0; i < dim; i++)
-            for (int j = 0; j < i; j++)
-                h[i * S + j] = h[j * S + i];
-        for (int q = 0; q < fm->np; q++) {
+        /* Damp, solve H d = -g. */
+        for (int q = 0; q < np; q++) {
             double d = pose->flags[fm->pbone[q]] & RF_JOINT_FILLED ? FIT_HOLD_M2 : FIT_DAMP_M2;
-            for (int c = 3 + 3 * q; c < 6 + 3 * q; c++)
+            for (int c = 3 * (np - 1 - q); c < 3 * (np - q); c++)
                 h[c * S + c] += d;
         }
-        for (int i = 0; i < 3; i++)
-            h[i * S + i] += 1e-9;
+        for (int c = T; c < T + 3; c++)
+            h[c * S + c] += 1e-9;
         for (int i = 0; i < dim; i++)
             g[i] = -g[i];
-        if (!cholesky_solve(h, g, dim, S))
+        if (!tree_cholesky_solve(fm, h, g, S))
             break;
-        pose->root = rf_vec3_add(pose->root, rf_vec3_make((float)g[0], (float)g[1], (float)g[2]));
-        for (int q = 0; q < fm->np; q++) {
-            int b = fm->pbone[q], par = rig->bones[b].parent;
-            rf_vec3 wv =
-                rf_vec3_make((float)g[3 + 3 * q], (float)g[4 + 3 * q], (float)g[5 + 3 * q]);
+        pose->root =
+            rf_vec3_add(pose->root, rf_vec3_make((float)g[T], (float)g[T + 1], (float)g[T + 2]));
+        for (int q = 0; q < np; q++) {
+            int b = fm->pbone[q], par = rig->bones[b].parent, c = 3 * (np - 1 - q);
+            rf_vec3 wv = rf_vec3_make((float)g[c], (float)g[c + 1], (float)g[c + 2]);
             /* The root rotates about its origin; the translation above
              * already moves it, so turning the root keeps world[0]. */
             rf_vec3 lv = par < 0 ? wv : rf_quat_rotate(rf_quat_inverse(wrot[par]), wv);

@@ -52,7 +52,15 @@ typedef struct {
     int16_t pidx[RF_MAX_JOINTS];                 /* bone -> moving bone index, or -1 */
     int8_t tanc[RF_KJ_COUNT][RF__FIT_MAX_DEPTH]; /* moving bones above target i */
     int8_t ntanc[RF_KJ_COUNT];
+    int nfk; /* bones FK visits: the moving ones and the targets, in order */
+    int16_t fk[RF__FIT_MAX_PARAMS + RF_KJ_COUNT];
     int dim; /* unknowns: 3 (root translation) + 3 per moving bone */
+    /* Per block position (children first, the translation last): the
+     * blocks above it and below it in the tree. */
+    int8_t anc[RF__FIT_MAX_PARAMS + 1][RF__FIT_MAX_DEPTH + 1];
+    int8_t nanc[RF__FIT_MAX_PARAMS + 1];
+    int8_t desc[RF__FIT_MAX_PARAMS + 1][RF__FIT_MAX_PARAMS];
+    int8_t ndesc[RF__FIT_MAX_PARAMS + 1];
 } rf__fit_model;
 
 /* Sets up the fit of a built-in rig (kept by pointer); returns 1 when
@@ -63,7 +71,7 @@ int rf__fit_init(rf__fit_model *fm, const rf_rig *rig);
  * rig's bones at Kinect joints lands on target[joint] (export frame),
  * each joint weighted by weight[joint] (0: not compared), with a few
  * damped Gauss-Newton iterations of a robust (Huber) loss. Returns the
- * final loss.
+ * loss before the last iteration's step.
  */
 double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *target,
                     const float *weight, int iterations);
