@@ -9,6 +9,7 @@
  * the whole output compared with an evaluator of the specification.
  */
 #include "test.h"
+#include <math.h>
 
 #include <stdint.h>
 
@@ -593,7 +594,14 @@ static void test_mapper(void)
     CHECK(f.face.weights[17] == 0.33f);
     rf_face_mapper_free(m);
     m = NULL;
-    CHECK(rf_face_mapper_create(&m, &ak, "mixamo", NULL, RF_FACE_FIXED) == RF_EUNSUP);
+    /* To Mixamo by name: jawOpen is Jaw_Down, in Mixamo's 0..100. */
+    REQUIRE(rf_face_mapper_create(&m, &ak, "mixamo", NULL, RF_FACE_FIXED) == 0);
+    rf_face_mapper_apply(m, &f);
+    CHECK(fabsf(f.face.weights[22] - 33.0f) < 1e-4f);
+    rf_face_mapper_free(m);
+    m = NULL;
+    /* Named channels do not go back to Kinect units. */
+    CHECK(rf_face_mapper_create(&m, &ak, "kinect", NULL, RF_FACE_FIXED) == RF_EUNSUP);
     CHECK(m == NULL);
     CHECK(strstr(rf_error_last()->message, "ARKit") != NULL);
 
@@ -821,6 +829,86 @@ static void test_legacy_face_to_arkit_and_mixamo(void)
     rf_take_dispose(&take);
 }
 
+/* Names as VMC senders send them, and a mixed take mapped by name. */
+static void test_names_and_mixed(void)
+{
+    const char *c = NULL;
+    CHECK(rf_face_name_canonical("A", &c) == RF_FACE_VRM && strcmp(c, "aa") == 0);
+    CHECK(rf_face_name_canonical("Joy", &c) == RF_FACE_VRM && strcmp(c, "happy") == 0);
+    CHECK(rf_face_name_canonical("blink_l", &c) == RF_FACE_VRM && strcmp(c, "blinkLeft") == 0);
+    CHECK(rf_face_name_canonical("Blink", &c) == RF_FACE_VRM && strcmp(c, "blink") == 0);
+    CHECK(rf_face_name_canonical("surprised", &c) == RF_FACE_VRM && strcmp(c, "surprised") == 0);
+    CHECK(rf_face_name_canonical("JawOpen", &c) == RF_FACE_ARKIT52 && strcmp(c, "jawOpen") == 0);
+    CHECK(rf_face_name_canonical("EYEBLINKLEFT", &c) == RF_FACE_ARKIT52 &&
+          strcmp(c, "eyeBlinkLeft") == 0);
+    CHECK(rf_face_name_canonical("Tail", &c) == RF_FACE_CUSTOM && c == NULL);
+    CHECK(rf_face_name_canonical("", &c) == RF_FACE_CUSTOM);
+    CHECK(rf_face_name_set("jawOpen") == RF_FACE_ARKIT52);
+    CHECK(rf_face_name_set("aa") == RF_FACE_VRM);
+    CHECK(rf_face_name_set("A") == RF_FACE_CUSTOM); /* only canonical names are a set's */
+    CHECK(rf_face_name_set("JawOpen") == RF_FACE_KINECT17);
+    CHECK(strcmp(rf_face_vrm0_name("aa"), "A") == 0 && rf_face_vrm0_name("surprised") == NULL);
+
+    /* A mixed take (ARKit then VRM, as the vmc: source's) to ARKit: ARKit
+     * channels pass, aa opens the jaw, blink closes both eyes; to VRM: the
+     * presets pass, jawOpen gives aa, what both eyes share is blink. */
+    rf_take_meta mx, vr;
+    rf_take_meta_init_kinect(&mx);
+    rf_take_meta_set_face(&mx, RF_FACE_ARKIT52);
+    rf_take_meta_init_kinect(&vr);
+    rf_take_meta_set_face(&vr, RF_FACE_VRM);
+    for (size_t i = 0; i < vr.face_channel_count; i++)
+        memcpy(mx.face_channel_names[52 + i], vr.face_channel_names[i], 40);
+    mx.face_channel_count = 52 + vr.face_channel_count;
+    mx.face_set = RF_FACE_MIXED;
+    int aa = 52 + 5, blink = 52 + 10, happy = 52 + 0;
+    rf_frame f;
+    REQUIRE(rf_frame_init(&f, 25) == 0);
+    rf_face_mapper *m = NULL;
+    REQUIRE(rf_face_mapper_create(&m, &mx, "arkit", NULL, RF_FACE_FIXED) == 0);
+    rf_take_meta out = mx;
+    rf_face_mapper_meta(m, &out);
+    CHECK(out.face_set == RF_FACE_ARKIT52 && out.face_channel_count == 52);
+    f.flags = RF_FRAME_FACE;
+    f.face.weights[aa] = 0.7f;
+    f.face.weights[blink] = 0.4f;
+    f.face.weights[7] = 0.9f; /* eyeBlinkRight sent as ARKit too: the larger wins */
+    f.face.weights[happy] = 0.25f;
+    f.face.weights[20] = 0.5f; /* mouthPucker passes */
+    rf_face_mapper_apply(m, &f);
+    CHECK(fabsf(f.face.weights[17] - 0.7f) < 1e-6f);  /* jawOpen */
+    CHECK(fabsf(f.face.weights[0] - 0.4f) < 1e-6f);   /* eyeBlinkLeft */
+    CHECK(fabsf(f.face.weights[7] - 0.9f) < 1e-6f);   /* eyeBlinkRight */
+    CHECK(fabsf(f.face.weights[23] - 0.25f) < 1e-6f); /* mouthSmileLeft */
+    CHECK(fabsf(f.face.weights[20] - 0.5f) < 1e-6f);
+    CHECK(f.face.weights[60] == 0.0f); /* nothing past the 52 */
+    rf_face_mapper_free(m);
+
+    REQUIRE(rf_face_mapper_create(&m, &mx, "vrm", NULL, RF_FACE_FIXED) == 0);
+    memset(f.face.weights, 0, sizeof f.face.weights);
+    f.face.weights[17] = 0.6f;      /* jawOpen */
+    f.face.weights[0] = 0.8f;       /* eyeBlinkLeft */
+    f.face.weights[7] = 0.3f;       /* eyeBlinkRight */
+    f.face.weights[52 + 2] = 0.45f; /* sad passes */
+    rf_face_mapper_apply(m, &f);
+    CHECK(fabsf(f.face.weights[5] - 0.6f) < 1e-6f);  /* aa */
+    CHECK(fabsf(f.face.weights[10] - 0.3f) < 1e-6f); /* blink: what both share */
+    CHECK(fabsf(f.face.weights[11] - 0.5f) < 1e-6f); /* blinkLeft: the left's excess */
+    CHECK(f.face.weights[12] == 0.0f);
+    CHECK(fabsf(f.face.weights[2] - 0.45f) < 1e-6f);
+    rf_face_mapper_free(m);
+
+    /* Custom names that reach no map: unsupported, with a message. */
+    rf_take_meta cu;
+    rf_take_meta_init_kinect(&cu);
+    cu.face_set = RF_FACE_CUSTOM;
+    cu.face_channel_count = 1;
+    snprintf(cu.face_channel_names[0], 40, "Tail");
+    m = NULL;
+    CHECK(rf_face_mapper_create(&m, &cu, "arkit", NULL, RF_FACE_FIXED) == RF_EUNSUP && !m);
+    rf_frame_dispose(&f);
+}
+
 int main(void)
 {
     RUN(test_tables_match_spec);
@@ -832,6 +920,7 @@ int main(void)
     RUN(test_names_match_shared_lists);
     RUN(test_lookup);
     RUN(test_mapper);
+    RUN(test_names_and_mixed);
     RUN(test_legacy_face_to_arkit_and_mixamo);
     return TEST_EXIT();
 }

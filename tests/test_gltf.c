@@ -451,12 +451,15 @@ static void test_export_helpers(void)
     }
     CHECK(hi > 0.5f);
     rf_export_face_dispose(&ef);
-    /* Now an ARKit take: the default map (mixamo) cannot take it, the
-     * first map that passes it unchanged does. */
+    /* Now an ARKit take: without a map named it stays ARKit (not the
+     * default mixamo), and mixamo named maps it by name. */
     REQUIRE(rf_export_face_init(&ef, &take, NULL, "mixamo") == 0);
     CHECK(ef.map == arkit && ef.count == arkit->target_count);
     rf_export_face_dispose(&ef);
-    CHECK(rf_export_face_init(&ef, &take, "mixamo", "arkit") == RF_EUNSUP);
+    REQUIRE(rf_export_face_init(&ef, &take, "mixamo", "arkit") == 0);
+    CHECK(ef.map == rf_face_map_find("mixamo") && ef.count == 50);
+    rf_export_face_dispose(&ef);
+    CHECK(rf_export_face_init(&ef, &take, "kinect", "arkit") == RF_EUNSUP);
     CHECK(rf_export_face_init(&ef, &take, "klingon", "arkit") == RF_ENOTFOUND);
     rf_take_dispose(&take);
 }

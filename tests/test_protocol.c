@@ -139,7 +139,8 @@ static void test_hello_control_record(void)
     CHECK(out.hello.meta.joint_set == RF_JOINTS_CUSTOM);
     CHECK(out.hello.meta.joint_parents[1] == 0); /* Hips under Root */
     CHECK(strcmp(out.hello.meta.joint_names[55], "UpperChest") == 0);
-    CHECK(out.hello.meta.face_set == RF_FACE_ARKIT52);
+    CHECK(out.hello.meta.face_set == RF_FACE_MIXED); /* ARKit 52 and the VRM presets */
+    CHECK(out.hello.meta.face_channel_count == 70);
     CHECK(out.hello.meta.nominal_fps == 60.0f);
     CHECK(rf_take_meta_validate(&out.hello.meta) == 0);
 

@@ -172,6 +172,28 @@ RF_EXTERN int rf_face_map_target_index(const rf_face_map *map, const char *name)
 RF_EXTERN size_t rf_face_map_apply(float *out, const rf_face_map *map, const rf_face_calib *calib,
                                    unsigned flags, const float units[RF_KF_COUNT]);
 
+/* ---- face channels by name (face_channels.c) ---- */
+
+/* The set an exact channel name belongs to: RF_FACE_ARKIT52 (one of the 52
+ * ARKit shapes), RF_FACE_VRM (a VRM 1.0 preset), RF_FACE_KINECT17 (a
+ * Kinect unit's FaceShapeAnimations name), else RF_FACE_CUSTOM;
+ * RF_FACE_NONE for NULL. */
+RF_EXTERN rf_face_set rf_face_name_set(const char *name);
+/*
+ * What a blend-shape name a VMC sender sends stands for: ARKit names and
+ * VRM 1.0 presets as they are, the VRM 0.x presets as their VRM 1.0 names
+ * (A aa, I ih, U ou, E ee, O oh, Blink blink, Blink_L blinkLeft, Blink_R
+ * blinkRight, Joy happy, Angry angry, Sorrow sad, Fun relaxed, LookUp
+ * lookUp, LookDown lookDown, LookLeft lookLeft, LookRight lookRight,
+ * Neutral neutral), and any of these in another case ("JawOpen",
+ * "BLINK_L"; exact names win). Returns RF_FACE_ARKIT52 or RF_FACE_VRM with
+ * *out the canonical name (static), or RF_FACE_CUSTOM with *out NULL.
+ */
+RF_EXTERN rf_face_set rf_face_name_canonical(const char *name, const char **out);
+/* The VRM 0.x preset name of a VRM 1.0 preset ("aa" -> "A", "happy" ->
+ * "Joy"), NULL for none ("surprised" is new in 1.0). */
+RF_EXTERN const char *rf_face_vrm0_name(const char *vrm1);
+
 /* ---- frame-level mapping: what `convert --face` and exporters call ---- */
 
 typedef struct rf_face_mapper rf_face_mapper;
@@ -181,8 +203,14 @@ typedef struct rf_face_mapper rf_face_mapper;
  * map_name, with calib (NULL: the original's ranges) and flags
  * (RF_FACE_ORIGINAL or RF_FACE_FIXED). Kinect 17 input goes through the
  * table; input already in the target set passes unchanged; a take without
- * face channels maps to nothing (every call is a no-op). Other inputs are
- * RF_EUNSUP; an unknown map name is RF_ENOTFOUND; a bad calib RF_ERANGE.
+ * face channels maps to nothing (every call is a no-op). Named channels
+ * (ARKit, VRM presets, mixed, custom) map by name: a channel of a target's
+ * name passes, and the tables between sets add the rest (VRM visemes to
+ * and from mouth shapes, blinks, emotions, gaze; ARKit and VRM to Mixamo;
+ * face_channels.c), each target the largest of what drives it, 0..1 in
+ * the map's native unit. Input of which nothing reaches the map (or Kinect
+ * units to a named set's input) is RF_EUNSUP; an unknown map name is
+ * RF_ENOTFOUND; a bad calib RF_ERANGE.
  * *out is freed with rf_face_mapper_free.
  */
 RF_EXTERN int rf_face_mapper_create(rf_face_mapper **out, const rf_take_meta *in,

@@ -20,6 +20,7 @@
 #ifndef REFLECTA_SOURCE_H
 #define REFLECTA_SOURCE_H
 
+#include <stddef.h>
 #include <stdint.h>
 
 #include "reflecta/common.h"
@@ -42,6 +43,9 @@ typedef struct {
     /* Counters for the status line: messages taken, messages rejected. */
     void (*counts)(void *impl, uint64_t *accepted, uint64_t *rejected);
     void (*free)(void *impl);
+    /* Optional: one line for the summary about what the source took or
+     * left (vmc: the blend-shape names it did not know), "" for nothing. */
+    void (*note)(void *impl, char *buf, size_t size);
 } rf_source_ops;
 
 /*
@@ -66,6 +70,8 @@ RF_EXTERN int64_t rf_source_due_ns(const rf_source *src);
  * see rf_source_ops.poll for the return values. */
 RF_EXTERN int rf_source_poll(rf_source *src, rf_frame *frame, int64_t now_ns);
 RF_EXTERN void rf_source_counts(const rf_source *src, uint64_t *accepted, uint64_t *rejected);
+/* The source's note for the summary (rf_source_ops.note), "" when none. */
+RF_EXTERN void rf_source_note(const rf_source *src, char *buf, size_t size);
 RF_EXTERN void rf_source_free(rf_source *src);
 
 /* The network modules (source_osc.c); spec is what follows the prefix. */

@@ -23,7 +23,7 @@ RF_BEGIN_DECL
 
 #define RF_MAX_BODIES        6
 #define RF_MAX_JOINTS        128
-#define RF_MAX_FACE_CHANNELS 64
+#define RF_MAX_FACE_CHANNELS 128
 #define RF_KINECT_JOINTS     25
 #define RF_KINECT_FACE_UNITS 17
 
@@ -103,7 +103,11 @@ typedef enum {
     RF_FACE_NONE = 0,
     RF_FACE_KINECT17 = 1, /* Kinect v2 FaceShapeAnimations, raw SDK units */
     RF_FACE_ARKIT52 = 2,  /* ARKit blend shapes, 0..1 */
-    RF_FACE_CUSTOM = 3    /* names given in the metadata */
+    RF_FACE_CUSTOM = 3,   /* names given in the metadata */
+    RF_FACE_VRM = 4,      /* the 18 VRM 1.0 expression presets (aa, blink, happy, ...), 0..1 */
+    RF_FACE_MIXED = 5     /* channels of several sets, each known by its name
+                           * (rf_face_name_set in face.h): ARKit 52 and VRM
+                           * presets from a VMC sender, plus custom names */
 } rf_face_set;
 
 typedef struct {
@@ -126,7 +130,8 @@ typedef struct {
 
 /* Fills meta for a Kinect v2 take (25 joints, names and hierarchy), no face. */
 RF_EXTERN void rf_take_meta_init_kinect(rf_take_meta *meta);
-/* Adds the Kinect 17-unit or ARKit 52-shape face channel set to meta. */
+/* Adds the Kinect 17-unit, ARKit 52-shape or VRM 18-preset face channel set
+ * to meta (other sets: no channels; the caller names them). */
 RF_EXTERN void rf_take_meta_set_face(rf_take_meta *meta, rf_face_set set);
 /* Checks meta for consistency (counts, parents order). 0 or RF_EINVAL. */
 RF_EXTERN int rf_take_meta_validate(const rf_take_meta *meta);

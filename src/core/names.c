@@ -22,3 +22,8 @@ const char *const rf__names_arkit52[NAMES_ARKIT52_COUNT] = {
     "browOuterUpRight",  "cheekPuff",          "cheekSquintLeft",
     "cheekSquintRight",  "noseSneerLeft",      "noseSneerRight",
     "tongueOut"};
+
+const char *const rf__names_vrm[NAMES_VRM_COUNT] = {
+    "happy",      "angry",  "sad",      "relaxed",  "surprised", "aa",
+    "ih",         "ou",     "ee",       "oh",       "blink",     "blinkLeft",
+    "blinkRight", "lookUp", "lookDown", "lookLeft", "lookRight", "neutral"};

@@ -13,4 +13,11 @@
  * (facemap.c). */
 extern const char *const rf__names_arkit52[NAMES_ARKIT52_COUNT];
 
+#define NAMES_VRM_COUNT 18
+
+/* The VRM 1.0 expression presets in the specification's order: the
+ * channel names of RF_FACE_VRM (take.c) and the targets of the "vrm" face
+ * map (facemap.c). */
+extern const char *const rf__names_vrm[NAMES_VRM_COUNT];
+
 #endif

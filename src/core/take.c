@@ -34,6 +34,10 @@ void rf_take_meta_set_face(rf_take_meta *meta, rf_face_set set)
         meta->face_channel_count = NAMES_ARKIT52_COUNT;
         for (int i = 0; i < NAMES_ARKIT52_COUNT; i++)
             strcpy(meta->face_channel_names[i], rf__names_arkit52[i]);
+    } else if (set == RF_FACE_VRM) {
+        meta->face_channel_count = NAMES_VRM_COUNT;
+        for (int i = 0; i < NAMES_VRM_COUNT; i++)
+            strcpy(meta->face_channel_names[i], rf__names_vrm[i]);
     }
 }
 

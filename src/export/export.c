@@ -97,6 +97,17 @@ static void face_map_take(rf_take *take, rf_face_mapper *mapper)
     rf_face_mapper_meta(mapper, &take->meta);
 }
 
+/* 1 when meta's face channels are map's targets, in order. */
+static int face_same(const rf_take_meta *meta, const rf_face_map *map)
+{
+    if (meta->face_channel_count != map->target_count)
+        return 0;
+    for (size_t i = 0; i < map->target_count; i++)
+        if (strcmp(meta->face_channel_names[i], map->targets[i]) != 0)
+            return 0;
+    return 1;
+}
+
 /* Tries to map take to map name; 0 with *used set, or the mapper's error. */
 static int face_try(rf_take *take, const char *name, const rf_face_map **used)
 {
@@ -127,13 +138,17 @@ int rf_export_face_init(rf_export_face *out, rf_take *take, const char *map_name
     if (map_name) {
         if ((err = face_try(take, map_name, &map)) < 0)
             return err;
-    } else if (face_try(take, default_map, &map) < 0) {
-        /* Another set than the default map's: the first map that takes it
-         * unchanged, else the channels as recorded. */
-        map = NULL;
-        for (size_t i = 0; i < rf_face_map_count() && !map; i++)
-            if (face_try(take, rf_face_map_at(i)->name, &map) < 0)
-                map = NULL;
+    } else {
+        /* Named channels already in a map's set stay as they are; Kinect
+         * units, and mixed or custom channels, go to the default map when
+         * it takes them, else the channels stay as recorded. */
+        const rf_face_map *same = NULL;
+        for (size_t i = 0; i < rf_face_map_count() && !same; i++)
+            if (take->meta.face_set != RF_FACE_KINECT17 &&
+                face_same(&take->meta, rf_face_map_at(i)))
+                same = rf_face_map_at(i);
+        if (face_try(take, same ? same->name : default_map, &map) < 0)
+            map = NULL;
         rf_error_clear();
     }
     ef.count = take->meta.face_channel_count;

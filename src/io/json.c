@@ -41,8 +41,8 @@ static const char *joint_set_name(rf_joint_set s)
 
 static const char *face_set_name(rf_face_set s)
 {
-    static const char *const names[] = {"none", "kinect17", "arkit52", "custom"};
-    return (unsigned)s < 4 ? names[s] : "custom";
+    static const char *const names[] = {"none", "kinect17", "arkit52", "custom", "vrm", "mixed"};
+    return (unsigned)s < sizeof names / sizeof names[0] ? names[s] : "custom";
 }
 
 static int json_finish(void *impl)

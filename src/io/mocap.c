@@ -624,7 +624,7 @@ static int reader_take_header(mocap_reader *mr, const Reflecta__Mocap__Header *h
         return PARSE_ERROR(mr, "header: unknown joint set %u", h->joint_set);
     if (h->joint_set == RF_JOINTS_KINECT2 && jc != RF_KINECT_JOINTS)
         return PARSE_ERROR(mr, "header: Kinect joint set with %zu joints", jc);
-    if (h->face_set > RF_FACE_CUSTOM)
+    if (h->face_set > RF_FACE_MIXED)
         return PARSE_ERROR(mr, "header: unknown face set %u", h->face_set);
     if (fc > RF_MAX_FACE_CHANNELS)
         return PARSE_ERROR(mr, "header: %zu face channels, at most %d", fc, RF_MAX_FACE_CHANNELS);

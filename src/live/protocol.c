@@ -15,6 +15,7 @@
 #include <time.h>
 
 #include "reflecta/error.h"
+#include "reflecta/face.h"
 #include "reflecta/protocol.h"
 
 #include "protocol.pb-c.h"
@@ -557,9 +558,15 @@ static void decode_meta(rf_hello *h, const Reflecta__Protocol__HelloMessage *pm)
     size_t nf = pm->n_facechannels;
     if (nf > 0 && nf <= RF_MAX_FACE_CHANNELS) {
         rf_take_meta probe = *m;
-        rf_face_set sets[2] = {RF_FACE_KINECT17, RF_FACE_ARKIT52};
+        rf_face_set sets[3] = {RF_FACE_KINECT17, RF_FACE_ARKIT52, RF_FACE_VRM};
         m->face_set = RF_FACE_CUSTOM;
-        for (int s = 0; s < 2; s++) {
+        /* ARKit or VRM names among others: a mixed set (a vmc: source's). */
+        for (size_t i = 0; i < nf; i++) {
+            rf_face_set one = rf_face_name_set(pm->facechannels[i]);
+            if (one == RF_FACE_ARKIT52 || one == RF_FACE_VRM)
+                m->face_set = RF_FACE_MIXED;
+        }
+        for (int s = 0; s < 3; s++) {
             rf_take_meta_set_face(&probe, sets[s]);
             if (probe.face_channel_count != nf)
                 continue;

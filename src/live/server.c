@@ -513,6 +513,10 @@ static void summary(rf_server *s)
         rf_source_counts(s->source, &acc, &rej);
         rf__server_log(s, "source %s: %llu taken, %llu rejected", rf_source_spec(s->source),
                        (unsigned long long)acc, (unsigned long long)rej);
+        char note[512];
+        rf_source_note(s->source, note, sizeof note);
+        if (note[0])
+            rf__server_log(s, "source %s: %s", rf_source_spec(s->source), note);
     }
     if (s->fanout_n)
         rf__server_log(s, "source to client sockets: mean %.1f us, max %.1f us",

@@ -66,6 +66,14 @@ int rf_source_poll(rf_source *src, rf_frame *frame, int64_t now_ns)
     return src->ops->poll(src->impl, frame, now_ns);
 }
 
+void rf_source_note(const rf_source *src, char *buf, size_t size)
+{
+    if (size)
+        buf[0] = 0;
+    if (size && src->ops->note)
+        src->ops->note(src->impl, buf, size);
+}
+
 void rf_source_counts(const rf_source *src, uint64_t *accepted, uint64_t *rejected)
 {
     *accepted = *rejected = 0;
@@ -377,8 +385,8 @@ static void synth_free(void *impl)
     free(impl);
 }
 
-static const rf_source_ops synth_ops = {"synthetic", NULL,         synth_due,
-                                        synth_poll,  synth_counts, synth_free};
+static const rf_source_ops synth_ops = {"synthetic",  NULL,       synth_due, synth_poll,
+                                        synth_counts, synth_free, NULL};
 
 static int synth_option(void *ctx, const char *key, const char *value)
 {
@@ -510,8 +518,8 @@ static void replay_free(void *impl)
     free(r);
 }
 
-static const rf_source_ops replay_ops = {"replay",    NULL,          replay_due,
-                                         replay_poll, replay_counts, replay_free};
+static const rf_source_ops replay_ops = {"replay",      NULL,        replay_due, replay_poll,
+                                         replay_counts, replay_free, NULL};
 
 static int replay_option(void *ctx, const char *key, const char *value)
 {

@@ -18,7 +18,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <strings.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -26,6 +25,7 @@
 #include <lo/lo_lowlevel.h>
 
 #include "reflecta/error.h"
+#include "reflecta/face.h"
 #include "reflecta/kinect.h"
 #include "reflecta/protocol.h"
 #include "reflecta/source.h"
@@ -34,6 +34,7 @@
 #define OSC_IDLE_NS   20000000 /* a frame is flushed after 20 ms of silence */
 #define OSC_READY     8        /* completed frames waiting for poll */
 #define OSC_MAX_DEPTH 4        /* nested bundles */
+#define VMC_UNKNOWN   8        /* blend-shape names not known, listed in the note */
 
 typedef struct osc_src osc_src;
 typedef void (*osc_handler)(osc_src *s, const char *path, const char *types, lo_arg **argv,
@@ -61,6 +62,10 @@ struct osc_src {
     uint64_t bones_seen;
     float weights[RF_MAX_FACE_CHANNELS];
     int face_seen;
+    uint64_t unknown_values;             /* Blend/Val messages with a name not known */
+    size_t unknown_names;                /* distinct such names */
+    char unknown[VMC_UNKNOWN][40];       /* the first of them */
+    uint64_t unknown_count[VMC_UNKNOWN]; /* messages for each */
     rf_take_meta meta;
     uint8_t buf[65536];
     uint8_t scratch[65536];
@@ -446,8 +451,8 @@ static void kosc_handle(osc_src *s, const char *path, const char *types, lo_arg 
     kosc_check_whole(s, now_ns);
 }
 
-static const rf_source_ops kosc_ops = {"kinect-osc", osc_fd,     osc_due,
-                                       osc_poll,     osc_counts, osc_free};
+static const rf_source_ops kosc_ops = {"kinect-osc", osc_fd,   osc_due, osc_poll,
+                                       osc_counts,   osc_free, NULL};
 
 int rf_source_open_kinect_osc(rf_source **out, const char *spec)
 {
@@ -478,7 +483,16 @@ void rf_source_vmc_meta(rf_take_meta *meta)
         meta->joint_parents[b + 1] = (int16_t)(rf_human_bone_parent(b) + 1);
         meta->joint_offsets[b + 1] = rf_vec3_make(0, 0, 0);
     }
+    /* Every name a sender may use has a channel: ARKit 52, then the VRM
+     * presets (VRM 0.x names arrive as their 1.0 names). */
     rf_take_meta_set_face(meta, RF_FACE_ARKIT52);
+    rf_take_meta vrm = *meta;
+    rf_take_meta_set_face(&vrm, RF_FACE_VRM);
+    for (size_t i = 0; i < vrm.face_channel_count; i++)
+        memcpy(meta->face_channel_names[meta->face_channel_count + i], vrm.face_channel_names[i],
+               sizeof meta->face_channel_names[i]);
+    meta->face_channel_count += vrm.face_channel_count;
+    meta->face_set = RF_FACE_MIXED;
     meta->nominal_fps = 0;
 }
 
@@ -558,15 +572,53 @@ static int read_pose(const char *types, lo_arg **argv, int argc, rf_vec3 *pos, r
     return rf_vec3_is_finite(*pos) && rf_quat_is_finite(*rot);
 }
 
-static int face_index(const rf_take_meta *meta, const char *name)
+/* The channel of a Blend/Val name: ARKit names, VRM 0.x and 1.0 presets,
+ * in any case (rf_face_name_canonical); -1 for a name not known, which is
+ * counted and, the first VMC_UNKNOWN of them, listed in the note. */
+static int face_index(osc_src *s, const char *name)
 {
-    for (size_t i = 0; i < meta->face_channel_count; i++)
-        if (strcmp(meta->face_channel_names[i], name) == 0)
-            return (int)i;
-    for (size_t i = 0; i < meta->face_channel_count; i++)
-        if (strcasecmp(meta->face_channel_names[i], name) == 0)
-            return (int)i;
+    const char *canon = NULL;
+    const rf_take_meta *meta = &s->meta;
+    if (rf_face_name_canonical(name, &canon) != RF_FACE_CUSTOM)
+        for (size_t i = 0; i < meta->face_channel_count; i++)
+            if (strcmp(meta->face_channel_names[i], canon) == 0)
+                return (int)i;
+    s->unknown_values++;
+    for (size_t i = 0; i < s->unknown_names && i < VMC_UNKNOWN; i++)
+        if (strncmp(s->unknown[i], name, sizeof s->unknown[i] - 1) == 0) {
+            s->unknown_count[i]++;
+            return -1;
+        }
+    if (s->unknown_names < VMC_UNKNOWN) {
+        snprintf(s->unknown[s->unknown_names], sizeof s->unknown[0], "%s", name);
+        s->unknown_count[s->unknown_names] = 1;
+    }
+    s->unknown_names++;
     return -1;
+}
+
+static void vmc_note(void *impl, char *buf, size_t size)
+{
+    osc_src *s = impl;
+    if (!s->unknown_values)
+        return;
+    size_t n = (size_t)snprintf(
+        buf, size, "%llu blend values with %zu unknown name%s, not recorded:",
+        (unsigned long long)s->unknown_values, s->unknown_names, s->unknown_names == 1 ? "" : "s");
+    for (size_t i = 0; i < s->unknown_names && i < VMC_UNKNOWN && n < size; i++) {
+        /* Names are the sender's: printable ASCII only in the log. */
+        char clean[40];
+        size_t k = 0;
+        for (; s->unknown[i][k] && k < sizeof clean - 1; k++) {
+            unsigned char c = (unsigned char)s->unknown[i][k];
+            clean[k] = c >= 32 && c < 127 ? (char)c : '?';
+        }
+        clean[k] = 0;
+        n += (size_t)snprintf(buf + n, size - n, " \"%s\" (%llu)", clean,
+                              (unsigned long long)s->unknown_count[i]);
+    }
+    if (s->unknown_names > VMC_UNKNOWN && n < size)
+        snprintf(buf + n, size - n, " ...");
 }
 
 static void vmc_handle(osc_src *s, const char *path, const char *types, lo_arg **argv, int argc)
@@ -602,12 +654,12 @@ static void vmc_handle(osc_src *s, const char *path, const char *types, lo_arg *
         s->has_pending = 1;
     } else if (strcmp(path, "/VMC/Ext/Blend/Val") == 0) {
         float v;
-        int k = name ? face_index(&s->meta, name) : -1;
-        if (argc < 2 || !arg_float(types, argv, 1, &v) || !(v == v)) {
+        if (!name || argc < 2 || !arg_float(types, argv, 1, &v) || !(v == v)) {
             s->rejected++;
             return;
         }
-        if (k >= 0) { /* other names (VRM presets...) are fine but not kept */
+        int k = face_index(s, name);
+        if (k >= 0) { /* other names are counted for the note */
             s->weights[k] = v;
             s->face_seen = 1;
             s->has_pending = 1;
@@ -622,7 +674,8 @@ static void vmc_handle(osc_src *s, const char *path, const char *types, lo_arg *
     s->accepted++;
 }
 
-static const rf_source_ops vmc_ops = {"vmc", osc_fd, osc_due, osc_poll, osc_counts, osc_free};
+static const rf_source_ops vmc_ops = {"vmc",      osc_fd,   osc_due, osc_poll,
+                                      osc_counts, osc_free, vmc_note};
 
 int rf_source_open_vmc(rf_source **out, const char *spec)
 {

@@ -16,6 +16,8 @@
 #include "reflecta/error.h"
 #include "reflecta/face.h"
 
+#include "face_impl.h"
+
 #define U(k)  RF_KF_##k
 #define POS   RF_FACE_PART_POS
 #define NEG   RF_FACE_PART_NEG
@@ -196,13 +198,10 @@ static const rf_face_map_row arkit_rows[] = {
 
 /* ==== Kinect -> VRM 1.0 expression presets (new) ==== */
 
-/* VRM 1.0 preset names in the specification's order. No Kinect unit gives
- * relaxed, ee, oh, the four look directions (the HD face has no gaze) or
- * neutral (the absence of the others): those stay 0. */
-static const char *const vrm_names[] = {
-    "happy",      "angry",  "sad",      "relaxed",  "surprised", "aa",
-    "ih",         "ou",     "ee",       "oh",       "blink",     "blinkLeft",
-    "blinkRight", "lookUp", "lookDown", "lookLeft", "lookRight", "neutral"};
+/* The targets are rf__names_vrm (names.h), VRM 1.0 presets in the
+ * specification's order. No Kinect unit gives relaxed, ee, oh, the four
+ * look directions (the HD face has no gaze) or neutral (the absence of the
+ * others): those stay 0. */
 
 enum {
     VRM_HAPPY = 0,
@@ -260,7 +259,7 @@ static const rf_face_map maps[] = {
      mixamo_names, COUNT(mixamo_names), mixamo_rows, COUNT(mixamo_rows), 1.0f},
     {"arkit", "ARKit 52 blend shapes, 0..1", RF_FACE_ARKIT52, rf__names_arkit52,
      NAMES_ARKIT52_COUNT, arkit_rows, COUNT(arkit_rows), 0.01f},
-    {"vrm", "VRM 1.0 expression presets, 0..1", RF_FACE_CUSTOM, vrm_names, COUNT(vrm_names),
+    {"vrm", "VRM 1.0 expression presets, 0..1", RF_FACE_VRM, rf__names_vrm, NAMES_VRM_COUNT,
      vrm_rows, COUNT(vrm_rows), 0.01f},
     {"kinect", "the 17 Kinect units as recorded (raw SDK values)", RF_FACE_KINECT17,
      rf_kinect_face_unit_names, RF_KF_COUNT, kinect_rows, COUNT(kinect_rows), 1.0f},
@@ -392,7 +391,7 @@ size_t rf_face_map_apply(float *out, const rf_face_map *map, const rf_face_calib
 
 /* ---- the frame-level mapper ---- */
 
-enum { MAPPER_NOTHING = 0, MAPPER_TABLE = 1, MAPPER_SAME = 2 };
+enum { MAPPER_NOTHING = 0, MAPPER_TABLE = 1, MAPPER_SAME = 2, MAPPER_NAMES = 3 };
 
 struct rf_face_mapper {
     const rf_face_map *map;
@@ -400,6 +399,7 @@ struct rf_face_mapper {
     unsigned flags;
     int mode;
     float state[RF_MAX_FACE_CHANNELS]; /* the previous output, 0..100 */
+    rf__face_cross cross;              /* MAPPER_NAMES */
 };
 
 /* 1 when meta's face channels already are map's output set. */
@@ -407,7 +407,8 @@ static int mapper_same_set(const rf_take_meta *in, const rf_face_map *map)
 {
     if (in->face_channel_count != map->target_count)
         return 0;
-    if (in->face_set == RF_FACE_KINECT17 || in->face_set == RF_FACE_ARKIT52)
+    if (in->face_set == RF_FACE_KINECT17 || in->face_set == RF_FACE_ARKIT52 ||
+        in->face_set == RF_FACE_VRM)
         return in->face_set == map->face_set;
     for (size_t i = 0; i < map->target_count; i++)
         if (strcmp(in->face_channel_names[i], map->targets[i]) != 0)
@@ -424,6 +425,10 @@ static const char *face_set_name(rf_face_set set)
         return "ARKit 52 shapes";
     case RF_FACE_CUSTOM:
         return "custom channels";
+    case RF_FACE_VRM:
+        return "VRM presets";
+    case RF_FACE_MIXED:
+        return "mixed channels";
     default:
         return "no face";
     }
@@ -439,19 +444,24 @@ int rf_face_mapper_create(rf_face_mapper **out, const rf_take_meta *in, const ch
     if (calib && (err = rf_face_calib_validate(calib)) < 0)
         return err;
     int mode;
+    rf_face_mapper *m = calloc(1, sizeof *m);
+    if (!m)
+        return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
     if (in->face_set == RF_FACE_NONE || in->face_channel_count == 0)
         mode = MAPPER_NOTHING;
     else if (mapper_same_set(in, map))
         mode = MAPPER_SAME;
     else if (in->face_set == RF_FACE_KINECT17 && in->face_channel_count == RF_KF_COUNT)
         mode = MAPPER_TABLE;
-    else
+    else if (in->face_set != RF_FACE_KINECT17 && map->face_set != RF_FACE_KINECT17 &&
+             rf__face_cross_init(&m->cross, in, map) > 0)
+        mode = MAPPER_NAMES;
+    else {
+        free(m);
         return rf_error_set(RF_EUNSUP, NULL, 0, 0,
-                            "cannot map %s to %s: only Kinect 17 units map to other sets",
+                            "cannot map %s to %s: none of its channels has a counterpart there",
                             face_set_name(in->face_set), map->name);
-    rf_face_mapper *m = calloc(1, sizeof *m);
-    if (!m)
-        return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
+    }
     m->map = mode == MAPPER_NOTHING ? NULL : map;
     m->mode = mode;
     m->flags = flags;
@@ -466,9 +476,10 @@ int rf_face_mapper_create(rf_face_mapper **out, const rf_take_meta *in, const ch
 void rf_face_mapper_meta(const rf_face_mapper *mapper, rf_take_meta *meta)
 {
     const rf_face_map *map = mapper->map;
-    if (mapper->mode != MAPPER_TABLE)
+    if (mapper->mode != MAPPER_TABLE && mapper->mode != MAPPER_NAMES)
         return;
-    if (map->face_set == RF_FACE_KINECT17 || map->face_set == RF_FACE_ARKIT52) {
+    if (map->face_set == RF_FACE_KINECT17 || map->face_set == RF_FACE_ARKIT52 ||
+        map->face_set == RF_FACE_VRM) {
         rf_take_meta_set_face(meta, map->face_set);
         return;
     }
@@ -482,9 +493,18 @@ void rf_face_mapper_meta(const rf_face_mapper *mapper, rf_take_meta *meta)
 
 size_t rf_face_mapper_apply(rf_face_mapper *mapper, rf_frame *frame)
 {
-    if (mapper->mode != MAPPER_TABLE || !(frame->flags & RF_FRAME_FACE))
+    if (!(frame->flags & RF_FRAME_FACE))
         return 0;
     const rf_face_map *map = mapper->map;
+    if (mapper->mode == MAPPER_NAMES) {
+        float out[RF_MAX_FACE_CHANNELS] = {0};
+        rf__face_cross_apply(&mapper->cross, frame->face.weights, out, map->target_count,
+                             map->native_scale * 100.0f);
+        memcpy(frame->face.weights, out, sizeof out);
+        return 0;
+    }
+    if (mapper->mode != MAPPER_TABLE)
+        return 0;
     size_t repairs =
         rf_face_map_apply(mapper->state, map, &mapper->calib, mapper->flags, frame->face.weights);
     for (size_t i = 0; i < RF_MAX_FACE_CHANNELS; i++)

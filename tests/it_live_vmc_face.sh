@@ -1,0 +1,173 @@
+#!/usr/bin/env bash
+# it_live_vmc_face: faces from a VMC sender that is not ours nor liblo's.
+# npm `osc` in node (tests/node/vmc_send.js) sends 45 frames at 30 fps to
+# `record --source vmc:PORT`, once each with VRM 0.x preset names, VRM 1.0
+# names, the 52 ARKit names, and all three mixed (other cases, one name no
+# set has). Each take's face channels must hold the sent values (float32 on
+# the wire, the take's 1e-6 quantization) in every frame, at the frames'
+# send times (offsets from their median typically under 10 ms, all under
+# 100 ms, the clock at the sender's rate); the unknown name is named in the summary. Then `convert --face
+# arkit` of the VRM 0.x take: jawOpen follows the sent A (the table's mouth
+# rows), the eyes the blinks.
+set -uo pipefail
+source "$(dirname "$0")/live_lib.sh"
+SRC=${RF_SRC:?RF_SRC not set}
+# shellcheck source=node_lib.sh
+source "$SRC/tests/node_lib.sh"
+d="$live_dir"
+if ! node_peers_ready; then
+    echo "skip: node or the npm packages of tests/node (scripts/deps.sh --test) are missing"
+    exit 77
+fi
+
+for kind in vrm0 vrm1 arkit mixed; do
+    port=$(live_port)
+    "$RF_BIN" record --source "vmc:127.0.0.1:$port" -o "$d/$kind.mocap" --idle-stop 1 \
+        --timeout 30 </dev/null 2>"$d/$kind.log" &
+    rec=$!
+    live_pids+=("$rec")
+    wait_for "$d/$kind.log" "source vmc:" 10
+    node "$SRC/tests/node/vmc_send.js" 127.0.0.1 "$port" 45 30 "$kind" "$d/$kind.sent"
+    check $? "npm osc sends the $kind bundles"
+    wait_pid "$rec" 20
+    check $? "record --source vmc: exits cleanly ($kind)"
+    take_json "$d/$kind.mocap" "$d/$kind.json"
+    python3 - "$d/$kind.json" "$d/$kind.sent" "$kind" <<'PY'
+import json, sys
+take = json.load(open(sys.argv[1]))
+kind = sys.argv[3]
+sent, cur = [], None
+for l in open(sys.argv[2]):
+    p = l.split()
+    if p[0] == "frame":
+        cur = {"t": float(p[2]), "blend": []}
+        sent.append(cur)
+    else:
+        cur["blend"].append((p[1], float(p[2])))
+# What each name the sender used stands for (face.h, rf_face_name_canonical).
+v0 = {"A": "aa", "I": "ih", "U": "ou", "E": "ee", "O": "oh", "Blink": "blink",
+      "Blink_L": "blinkLeft", "Blink_R": "blinkRight", "Joy": "happy", "Angry": "angry",
+      "Sorrow": "sad", "Fun": "relaxed", "LookUp": "lookUp", "LookDown": "lookDown",
+      "LookLeft": "lookLeft", "LookRight": "lookRight", "Neutral": "neutral"}
+channels = take["meta"]["face_channels"]
+lower = {c.lower(): c for c in channels}
+def channel(name):
+    if name in channels:
+        return name
+    if name in v0:
+        return v0[name]
+    for k, c in v0.items():
+        if k.lower() == name.lower():
+            return c
+    return lower.get(name.lower())
+frames = take["frames"]
+errors = []
+print("%s: %d frames sent, %d recorded, %d face frames; face set %s, %d channels"
+      % (kind, len(sent), len(frames), sum(1 for f in frames if f.get("face")),
+         take["meta"]["face_set"], len(channels)))
+if len(frames) != len(sent):
+    errors.append("%d frames recorded, %d sent" % (len(frames), len(sent)))
+worst, kept, unknown = 0.0, set(), set()
+for f, s in zip(frames, sent):
+    if not f.get("face"):
+        errors.append("frame at %d us has no face" % f["t_us"])
+        continue
+    w = f["face"]["weights"]
+    for name, v in s["blend"]:
+        c = channel(name)
+        if c is None:
+            unknown.add(name)
+            continue
+        kept.add(c)
+        worst = max(worst, abs(w[c] - v))
+    # Channels nobody sent stay 0.
+    for c, x in w.items():
+        if c not in kept and x != 0:
+            errors.append("channel %s = %g, never sent" % (c, x))
+            break
+# Times: each frame's time in the take against its send time (both from
+# the first frame). The receiver stamps arrival, so a loaded machine adds
+# scheduling delay: the typical offset from the median (their median
+# absolute deviation) stays under 10 ms and every frame within 100 ms, the
+# take's clock runs at the sender's (slope within 2%), in the sent order.
+off = [f["t_us"] / 1e3 - (s["t"] - sent[0]["t"]) for f, s in zip(frames, sent)]
+med = sorted(off)[len(off) // 2] if off else 0
+dev = sorted(abs(o - med) for o in off)
+mad, worst_t = (dev[len(dev) // 2], dev[-1]) if dev else (0, 0)
+xs = [s["t"] for s in sent[:len(frames)]]
+ys = [f["t_us"] / 1e3 for f in frames]
+mx_, my_ = sum(xs) / max(len(xs), 1), sum(ys) / max(len(ys), 1)
+sxx = sum((x - mx_) ** 2 for x in xs)
+slope = sum((x - mx_) * (y - my_) for x, y in zip(xs, ys)) / sxx if sxx else 0
+ordered = all(b["t_us"] >= a["t_us"] for a, b in zip(frames, frames[1:]))
+print("%s: %d channels kept, worst value error %.2g; frame times from the sends: %.2f ms typical,"
+      " %.2f ms worst, clock slope %.4f; unknown %s"
+      % (kind, len(kept), worst, mad, worst_t, slope, sorted(unknown)))
+if worst > 1.5e-6:
+    errors.append("values differ from what was sent")
+if not off or mad > 10 or worst_t > 100 or abs(slope - 1) > 0.02 or not ordered \
+        or frames[0]["t_us"] != 0:
+    errors.append("frame times do not follow the sends")
+want = {"vrm0": 17, "vrm1": 18, "arkit": 52, "mixed": 9}[kind]
+if len(kept) != want:
+    errors.append("%d channels kept, %d expected" % (len(kept), want))
+if kind == "mixed" and unknown != {"MyAvatarTail"}:
+    errors.append("unknown names %s" % sorted(unknown))
+for e in errors[:10]:
+    print("  " + e)
+sys.exit(1 if errors else 0)
+PY
+    check $? "VMC in ($kind names from npm osc): the take holds the sent values at their times"
+done
+
+# The name no set knows is counted and named in the summary.
+grep -h "unknown name" "$d/mixed.log"
+grep -q '"MyAvatarTail" (45)' "$d/mixed.log"
+check $? "the summary names the unknown blend shape and counts its 45 values"
+! grep -q "unknown name" "$d/vrm0.log" "$d/arkit.log"
+check $? "no unknown names reported where every name is known"
+
+# A VRM-preset take as ARKit: jawOpen follows A, the blinks close the eyes.
+"$RF_BIN" convert -q "$d/vrm0.mocap" "$d/vrm0.arkit.json" --face arkit
+check $? "convert --face arkit of the VRM 0.x take"
+python3 - "$d/vrm0.arkit.json" "$d/vrm0.sent" <<'PY'
+import json, sys
+take = json.load(open(sys.argv[1]))
+sent, cur = [], None
+for l in open(sys.argv[2]):
+    p = l.split()
+    if p[0] == "frame":
+        cur = {}
+        sent.append(cur)
+    else:
+        cur[p[1]] = float(p[2])
+errors = []
+if take["meta"]["face_set"] != "arkit52":
+    errors.append("face set %s" % take["meta"]["face_set"])
+worst_jaw = worst_eye = 0.0
+corr_x, corr_y = [], []
+for f, s in zip(take["frames"], sent):
+    w = f["face"]["weights"]
+    # The mouth rows of VRM -> ARKit (face_channels.c).
+    jaw = max(s["A"], 0.5 * s["O"], 0.35 * s["E"], 0.2 * s["I"], 0.15 * s["U"])
+    worst_jaw = max(worst_jaw, abs(w["jawOpen"] - jaw))
+    corr_x.append(s["A"])
+    corr_y.append(w["jawOpen"])
+    worst_eye = max(worst_eye, abs(w["eyeBlinkLeft"] - max(s["Blink"], s["Blink_L"])),
+                    abs(w["eyeBlinkRight"] - max(s["Blink"], s["Blink_R"])))
+n = len(corr_x)
+mx, my = sum(corr_x) / n, sum(corr_y) / n
+cov = sum((a - mx) * (b - my) for a, b in zip(corr_x, corr_y))
+var = (sum((a - mx) ** 2 for a in corr_x) * sum((b - my) ** 2 for b in corr_y)) ** 0.5
+r = cov / var if var else 0
+print("arkit from VRM 0.x: %d frames; jawOpen vs the sent A: r = %.4f, worst error %.2g; "
+      "eyes %.2g" % (n, r, worst_jaw, worst_eye))
+if n != len(sent) or r < 0.99 or worst_jaw > 2e-6 or worst_eye > 2e-6:
+    errors.append("jawOpen does not follow A, or the eyes the blinks")
+for e in errors:
+    print("  " + e)
+sys.exit(1 if errors else 0)
+PY
+check $? "convert --face arkit: jawOpen follows the sent A, eyeBlink the blinks"
+
+live_finish
