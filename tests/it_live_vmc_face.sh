@@ -4,11 +4,10 @@
 # `record --source vmc:PORT`, once each with VRM 0.x preset names, VRM 1.0
 # names, the 52 ARKit names, and all three mixed (other cases, one name no
 # set has). Each take's face channels must hold the sent values (float32 on
-# the wire, the take's 1e-6 quantization) in every frame, at the frames'
-# send times (offsets from their median typically under 10 ms, all under
-# 100 ms, the clock at the sender's rate); the unknown name is named in the summary. Then `convert --face
-# arkit` of the VRM 0.x take: jawOpen follows the sent A (the table's mouth
-# rows), the eyes the blinks.
+# the wire, the take's 1e-6 quantization) in every frame, at the times the
+# sender gave (/VMC/Ext/T, within 0.1 ms); the unknown name is named in the
+# summary. Then `convert --face arkit` of the VRM 0.x take: jawOpen follows
+# the sent A (the table's mouth rows), the eyes the blinks.
 set -uo pipefail
 source "$(dirname "$0")/live_lib.sh"
 SRC=${RF_SRC:?RF_SRC not set}
@@ -40,7 +39,7 @@ sent, cur = [], None
 for l in open(sys.argv[2]):
     p = l.split()
     if p[0] == "frame":
-        cur = {"t": float(p[2]), "blend": []}
+        cur = {"t": float(p[2]), "T": float(p[3]), "blend": []}
         sent.append(cur)
     else:
         cur["blend"].append((p[1], float(p[2])))
@@ -85,28 +84,18 @@ for f, s in zip(frames, sent):
         if c not in kept and x != 0:
             errors.append("channel %s = %g, never sent" % (c, x))
             break
-# Times: each frame's time in the take against its send time (both from
-# the first frame). The receiver stamps arrival, so a loaded machine adds
-# scheduling delay: the typical offset from the median (their median
-# absolute deviation) stays under 10 ms and every frame within 100 ms, the
-# take's clock runs at the sender's (slope within 2%), in the sent order.
-off = [f["t_us"] / 1e3 - (s["t"] - sent[0]["t"]) for f, s in zip(frames, sent)]
-med = sorted(off)[len(off) // 2] if off else 0
-dev = sorted(abs(o - med) for o in off)
-mad, worst_t = (dev[len(dev) // 2], dev[-1]) if dev else (0, 0)
-xs = [s["t"] for s in sent[:len(frames)]]
-ys = [f["t_us"] / 1e3 for f in frames]
-mx_, my_ = sum(xs) / max(len(xs), 1), sum(ys) / max(len(ys), 1)
-sxx = sum((x - mx_) ** 2 for x in xs)
-slope = sum((x - mx_) * (y - my_) for x, y in zip(xs, ys)) / sxx if sxx else 0
-ordered = all(b["t_us"] >= a["t_us"] for a, b in zip(frames, frames[1:]))
-print("%s: %d channels kept, worst value error %.2g; frame times from the sends: %.2f ms typical,"
-      " %.2f ms worst, clock slope %.4f; unknown %s"
-      % (kind, len(kept), worst, mad, worst_t, slope, sorted(unknown)))
+# Times: the sender's /VMC/Ext/T (10 s + i / 30) from the first frame is
+# the frame's time, whatever the network or a loaded machine does to the
+# arrivals; within 0.1 ms (float32 seconds on the wire).
+ts = [f["t_us"] / 1e3 - (s["T"] - sent[0]["T"]) * 1e3 for f, s in zip(frames, sent)]
+worst_t = max(abs(x) for x in ts) if ts else 1e9
+late = max(f["t_us"] / 1e3 - (s["t"] - sent[0]["t"]) for f, s in zip(frames, sent)) if ts else 0
+print("%s: %d channels kept, worst value error %.2g; frame times from the sent T within %.3f ms"
+      " (send times: %.1f ms at most behind); unknown %s"
+      % (kind, len(kept), worst, worst_t, -min(0, -late), sorted(unknown)))
 if worst > 1.5e-6:
     errors.append("values differ from what was sent")
-if not off or mad > 10 or worst_t > 100 or abs(slope - 1) > 0.02 or not ordered \
-        or frames[0]["t_us"] != 0:
+if worst_t > 0.1 or frames[0]["t_us"] != 0:
     errors.append("frame times do not follow the sends")
 want = {"vrm0": 17, "vrm1": 18, "arkit": 52, "mixed": 9}[kind]
 if len(kept) != want:

@@ -13,6 +13,7 @@
  */
 #include <errno.h>
 #include <fcntl.h>
+#include <math.h>
 #include <netdb.h>
 #include <poll.h>
 #include <stdio.h>
@@ -62,6 +63,12 @@ struct osc_src {
     uint64_t bones_seen;
     float weights[RF_MAX_FACE_CHANNELS];
     int face_seen;
+    double sender_t; /* /VMC/Ext/T of the frame being assembled, seconds */
+    int has_sender_t;
+    int anchored;                        /* the sender's clock is tied to ours: */
+    double anchor_s;                     /* this sender time */
+    int64_t anchor_us;                   /* was this frame time */
+    int64_t last_t_us;                   /* the previous frame's time */
     uint64_t unknown_values;             /* Blend/Val messages with a name not known */
     size_t unknown_names;                /* distinct such names */
     char unknown[VMC_UNKNOWN][40];       /* the first of them */
@@ -114,6 +121,7 @@ static void osc_clear_pending(osc_src *s)
     s->bones_seen = 0;
     s->has_root = 0;
     s->face_seen = 0;
+    s->has_sender_t = 0;
     s->has_pending = 0;
     /* A bone not sent in a frame is an identity link, not a stale pose. */
     for (int b = 0; b < RF_HUMAN_BONES; b++) {
@@ -125,6 +133,32 @@ static void osc_clear_pending(osc_src *s)
 }
 
 static void vmc_build(osc_src *s, rf_frame *f);
+
+/*
+ * A VMC frame's time: the sender's /VMC/Ext/T when it sends one, so that
+ * network and scheduling delays do not move frames, tied to our clock at
+ * the first frame (arrival_us: since the first frame's arrival). A sender
+ * clock that goes back or strays over 0.5 s from arrival times is tied
+ * again at this frame; times never decrease.
+ */
+static int64_t vmc_time(osc_src *s, int64_t arrival_us)
+{
+    int64_t t = arrival_us;
+    if (s->has_sender_t) {
+        int64_t cand = s->anchor_us + (int64_t)((s->sender_t - s->anchor_s) * 1e6);
+        if (!s->anchored || cand < s->last_t_us || llabs(cand - arrival_us) > 500000) {
+            s->anchored = 1;
+            s->anchor_s = s->sender_t;
+            s->anchor_us = arrival_us;
+            cand = arrival_us;
+        }
+        t = cand;
+    }
+    if (t < s->last_t_us)
+        t = s->last_t_us;
+    s->last_t_us = t;
+    return t;
+}
 
 /* Moves the pending frame to the ready ring (the oldest is dropped when
  * poll has not kept up, which the single-threaded loop never lets happen). */
@@ -147,6 +181,8 @@ static void osc_flush(osc_src *s, int64_t now_ns)
     if (s->origin_ns == 0)
         s->origin_ns = now_ns;
     f->t_us = (now_ns - s->origin_ns) / 1000;
+    if (s->vmc)
+        f->t_us = vmc_time(s, f->t_us);
     if (f->flags & RF_FRAME_FACE)
         f->face.t_us = f->t_us;
     s->ready_count++;
@@ -664,6 +700,16 @@ static void vmc_handle(osc_src *s, const char *path, const char *types, lo_arg *
             s->face_seen = 1;
             s->has_pending = 1;
         }
+    } else if (strcmp(path, "/VMC/Ext/T") == 0) {
+        float t;
+        if (argc < 1 || !arg_float(types, argv, 0, &t) || !isfinite(t)) {
+            s->rejected++;
+            return;
+        }
+        if (s->has_sender_t && s->has_pending)
+            osc_flush(s, now_ns); /* a frame without Apply: the next one's T */
+        s->sender_t = t;
+        s->has_sender_t = 1;
     } else if (strcmp(path, "/VMC/Ext/Blend/Apply") == 0) {
         osc_flush(s, now_ns);
     } else if (strncmp(path, "/VMC/", 5) != 0) {

@@ -3,9 +3,9 @@
 // Blend/Apply in one bundle a frame).
 //   node vmc_send.js HOST PORT FRAMES FPS CASE LOG
 // CASE is vrm0, vrm1, arkit or mixed (all three, other cases of the names
-// and one name no set has). LOG gets, per frame, "frame I T_MS" (the send
-// time from the first frame) and "blend NAME VALUE" for every value sent
-// (float32, as on the wire).
+// and one name no set has). LOG gets, per frame, "frame I T_MS T_S" (the
+// send time from the first frame, the /VMC/Ext/T sent: 10 s + I / FPS) and
+// "blend NAME VALUE" for every value sent (float32, as on the wire).
 "use strict";
 const fs = require("fs");
 const osc = require("osc");
@@ -64,7 +64,7 @@ let t0 = null;
 function sendFrame(i) {
     const packets = [
         {address: "/VMC/Ext/OK", args: [{type: "i", value: 1}]},
-        {address: "/VMC/Ext/T", args: [f(i / fps)]},
+        {address: "/VMC/Ext/T", args: [f(Math.fround(10 + i / fps))]},
         {address: "/VMC/Ext/Root/Pos", args: [s("root"), f(0), f(0), f(0), f(0), f(0), f(0), f(1)]},
         {address: "/VMC/Ext/Bone/Pos",
          args: [s("Hips"), f(0), f(0.9), f(0), f(0), f(Math.sin(i / 20)), f(0), f(Math.cos(i / 20))]},
@@ -83,7 +83,8 @@ function sendFrame(i) {
     const now = Number(process.hrtime.bigint()) / 1e6;
     if (t0 === null)
         t0 = now;
-    log.push("frame " + i + " " + (now - t0).toFixed(3), ...lines);
+    log.push("frame " + i + " " + (now - t0).toFixed(3) + " " + Math.fround(10 + i / fps).toPrecision(9),
+             ...lines);
 }
 
 port.on("error", (e) => {
