@@ -123,6 +123,9 @@ endif()
 # SDL2: the server's window of rendered images (serve --window); the viewer's window too.
 pkg_check_modules(SDL2 REQUIRED IMPORTED_TARGET sdl2)
 target_link_libraries(reflecta PRIVATE PkgConfig::SDL2)
+# zlib: compressed arrays in the FBX writer.
+pkg_check_modules(ZLIB REQUIRED IMPORTED_TARGET zlib)
+target_link_libraries(reflecta PUBLIC PkgConfig::ZLIB)
 set_target_properties(reflecta PROPERTIES OUTPUT_NAME reflecta)
 
 # ---- the viewer (reflecta view): SDL2 window or EGL surfaceless, OpenGL 3.3 core ----

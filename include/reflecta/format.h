@@ -35,6 +35,7 @@ typedef enum {
     RF_FMT_GLTF,         /* glTF 2.0 JSON (write only) */
     RF_FMT_GLB,          /* glTF 2.0 binary (write only) */
     RF_FMT_LLF_CSV,      /* Live Link Face CSV (read only) */
+    RF_FMT_FBX,          /* binary FBX 7.4 (write only) */
     RF_FMT_COUNT
 } rf_format;
 
@@ -110,6 +111,8 @@ typedef struct {
     const char *avatar_root; /* reflecta-2015 style root name */
     const char *paths_file;  /* user transform paths */
     int legacy_clip;         /* m_Legacy: 1 */
+    /* FBX */
+    int no_mesh; /* 1: the skeleton and its animation only (no mannequin, no face) */
 } rf_write_options;
 
 /* Defaults: no flags, body -1, kinect CSV, everything else unset. */

@@ -26,7 +26,8 @@ void cmd_convert_help(void)
         "  out: .mocap (v2; --legacy for the original), .csv, .json, .bvh (a rig, resampled)\n"
         "       .anim (Unity AnimationClip), .glb / .gltf (glTF 2.0 with a mannequin); --rig\n"
         "       (default mecanim for these), --fps, --body, --mirror, --calibration and\n"
-        "       --face apply to them as to .bvh\n\n"
+        "       --face apply to them as to .bvh; .fbx (binary FBX 7.4: the rig, one\n"
+        "       animation stack per body, the mannequin with the face as blend shapes)\n\n"
         "options:\n"
         "  --legacy            write the original Reflecta .mocap (one MoCapData message)\n"
         "  --body N            single-body outputs (.csv, legacy): body index N in each\n"
@@ -58,6 +59,8 @@ void cmd_convert_help(void)
         "  --paths FILE        .anim: the avatar's own transform paths, one a line (PATH, its\n"
         "                      last part naming the bone, or BONE = PATH)\n"
         "  --legacy-clip       .anim: a legacy clip (m_Legacy 1, the Animation component)\n"
+        "  --mesh M            .fbx: mannequin (default: the skinned figure, the face as\n"
+        "                      blend shapes) or none (the skeleton and its animation only)\n"
         "  --filter CHAIN      noise filter chain ('reflecta filters' lists the stages). Default:\n"
         "                      none for take formats (.mocap, .csv, .json: the data as read),\n"
         "                      offline (the zero-lag smoother) for animation exports (.bvh)\n"
@@ -240,6 +243,11 @@ int cmd_convert(int argc, char **argv)
                 (strcmp(argv[i + 1], "unity") != 0 && strcmp(argv[i + 1], "reflecta-2015") != 0))
                 return cli_usage_error("convert", "--anim-style needs unity or reflecta-2015");
             opt.anim_style = argv[++i];
+        } else if (strcmp(a, "--mesh") == 0) {
+            if (i + 1 >= argc ||
+                (strcmp(argv[i + 1], "none") != 0 && strcmp(argv[i + 1], "mannequin") != 0))
+                return cli_usage_error("convert", "--mesh needs mannequin or none");
+            opt.no_mesh = strcmp(argv[++i], "none") == 0;
         } else if (strcmp(a, "--legacy-clip") == 0) {
             opt.legacy_clip = 1;
         } else if (strcmp(a, "-q") == 0 || strcmp(a, "--quiet") == 0) {

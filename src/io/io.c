@@ -11,8 +11,8 @@
 #include "io_impl.h"
 
 static const char *const format_names[RF_FMT_COUNT] = {
-    "unknown", "mocap", "mocap-legacy",    "ntu", "csv", "json", "bvh", "anim",
-    "gltf",    "glb",   "livelinkface-csv"};
+    "unknown", "mocap", "mocap-legacy",     "ntu", "csv", "json", "bvh", "anim",
+    "gltf",    "glb",   "livelinkface-csv", "fbx"};
 
 const char *rf_format_name(rf_format fmt)
 {
@@ -33,7 +33,7 @@ rf_format rf_format_from_path(const char *path)
         rf_format fmt;
     } table[] = {{"mocap", RF_FMT_MOCAP}, {"skeleton", RF_FMT_NTU}, {"csv", RF_FMT_KCSV},
                  {"json", RF_FMT_JSON},   {"bvh", RF_FMT_BVH},      {"anim", RF_FMT_ANIM},
-                 {"gltf", RF_FMT_GLTF},   {"glb", RF_FMT_GLB}};
+                 {"gltf", RF_FMT_GLTF},   {"glb", RF_FMT_GLB},      {"fbx", RF_FMT_FBX}};
     const char *ext = path_ext(path);
     for (size_t i = 0; i < sizeof table / sizeof table[0]; i++)
         if (strcasecmp(ext, table[i].ext) == 0)
@@ -238,6 +238,8 @@ static writer_opener writer_for(rf_format fmt, const rf_write_options *opt)
     case RF_FMT_GLTF:
     case RF_FMT_GLB:
         return rf_gltf_writer_open;
+    case RF_FMT_FBX:
+        return rf_fbx_writer_open;
     default:
         return NULL;
     }

@@ -85,5 +85,6 @@ int rf_json_writer_open(rf_writer *w);
 int rf_bvh_writer_open(rf_writer *w);
 int rf_anim_writer_open(rf_writer *w);
 int rf_gltf_writer_open(rf_writer *w);
+int rf_fbx_writer_open(rf_writer *w);
 
 #endif
