@@ -431,6 +431,7 @@ static double best_lambda(off_work *w, size_t n, int dim, int d0, int d1, const 
  * ratio allows: the process noise of those steps is raised by that excess
  * and the series smoothed again, up to ADAPT_PASSES times. Fast real motion
  * then keeps its peaks; still and slow stretches keep their smoothing.
+ * Positions only: on orientations (bench/filters) it made them worse.
  * Returns 1 when something changed.
  */
 #define ADAPT_T      4.0
@@ -518,7 +519,7 @@ static size_t smooth_series(off_work *w, size_t n, int dim, int shared, double s
         outliers += more;
     }
     segments(w, n);
-    for (int pass = 0; pass < ADAPT_PASSES && adapt_q(w, n, dim, sigma); pass++)
+    for (int pass = 0; dim == 3 && pass < ADAPT_PASSES && adapt_q(w, n, dim, sigma); pass++)
         for (int d = 0; d < dim; d++)
             rts_run(w, n, dim, d, lam[d] * (double)op->smooth, r[d], 1);
     return outliers;
