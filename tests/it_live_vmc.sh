@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # it_live_vmc: VMC protocol both ways.
 #  1. `serve --vmc-out` to liblo's oscdump: the addresses, the argument types
-#     and one bundle a frame (OK, T, Root/Pos, every mapped bone, the blend
-#     values, Apply).
+#     and every frame (its bundles share a time tag: OK, T, Root/Pos, every
+#     mapped bone, the ARKit and VRM blend values, Apply).
 #  2. A VMC sender written with liblo (live_tool vmc-send) feeds `vmc:PORT`;
 #     the recorded take matches what was sent (local poses recovered from
 #     the take's absolute joints, blend values).
@@ -32,9 +32,9 @@ if command -v oscdump >/dev/null; then
         kill \$dump 2>/dev/null || true
         wait \$dump 2>/dev/null || true
     "
-    bundles=$(sed -n 's/.* \([0-9]*\) VMC bundles.*/\1/p' "$d/vmcout.log")
-    echo "server sent ${bundles:-?} bundles; oscdump printed $(wc -l <"$d/dump.txt") messages"
-    python3 - "$d/dump.txt" "${bundles:-0}" <<'EOF'
+    frames=$(sed -n 's/.*VMC out: \([0-9]*\) frames in.*/\1/p' "$d/vmcout.log")
+    echo "server sent ${frames:-?} frames; oscdump printed $(wc -l <"$d/dump.txt") messages"
+    python3 - "$d/dump.txt" "${frames:-0}" <<'EOF'
 import math, sys
 lines = [l.rstrip("\n") for l in open(sys.argv[1]) if l.strip()]
 sent = int(sys.argv[2])
@@ -48,7 +48,7 @@ side += [f + p for f in ("Thumb", "Index", "Middle", "Ring", "Little")
 mapped = {"Hips", "Spine", "Chest", "Neck", "Head"} | {s + b for s in ("Left", "Right")
                                                        for b in side}
 errors = []
-groups = []  # consecutive messages sharing one bundle time tag
+groups = []  # consecutive messages sharing one time tag: a frame, over several bundles
 for l in lines:
     parts = l.split(" ")
     tt, addr, ty = parts[0], parts[1], parts[2] if len(parts) > 2 else ""
@@ -74,15 +74,16 @@ for tt, msgs in groups:
             q = [float(x) for x in args[4:8]]
             if abs(math.sqrt(sum(x * x for x in q)) - 1) > 1e-3:
                 errors.append("bone %s quaternion not unit" % args[0])
-    blends = [a for a in addrs if a == "/VMC/Ext/Blend/Val"]
-    if len(blends) != 19:
+    blends = [args[0].strip('"') for a, args in msgs if a == "/VMC/Ext/Blend/Val"]
+    # Kinect's 17 units as 19 ARKit names, and the 17 VRM 0.x presets.
+    if len(blends) != 36 or "jawOpen" not in blends or "A" not in blends:
         errors.append("bundle %s has %d blend values" % (tt, len(blends)))
     first_blend = addrs.index("/VMC/Ext/Blend/Val") if blends else len(addrs) - 1
     if any(a == "/VMC/Ext/Bone/Pos" for a in addrs[first_blend:]):
         errors.append("bundle %s: a bone after the blend values" % tt)
-print("oscdump: %d messages in %d bundles, server sent %d" % (len(lines), len(groups), sent))
+print("oscdump: %d messages in %d frames, server sent %d" % (len(lines), len(groups), sent))
 if len(groups) != sent or sent < 59 or sent > 61:
-    errors.append("%d bundles received, %d sent (expected 60 +/- 1)" % (len(groups), sent))
+    errors.append("%d frames received, %d sent (expected 60 +/- 1)" % (len(groups), sent))
 for e in errors[:10]:
     print("  " + e)
 sys.exit(1 if errors else 0)

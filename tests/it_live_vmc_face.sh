@@ -8,6 +8,12 @@
 # sender gave (/VMC/Ext/T, within 0.1 ms); the unknown name is named in the
 # summary. Then `convert --face arkit` of the VRM 0.x take: jawOpen follows
 # the sent A (the table's mouth rows), the eyes the blinks.
+# VMC out, received by npm osc: that take replayed through `serve
+# --vmc-out` gives the VRM 0.x presets with the take's values and the ARKit
+# names (jawOpen following A) in every frame (--vmc-face both, the
+# default), only the presets (vrm), only ARKit (arkit); a synthetic body's
+# 51 bones split over several bundles of one time tag; no bundle over
+# 1472 B, Apply only in bundles with blend values.
 set -uo pipefail
 source "$(dirname "$0")/live_lib.sh"
 SRC=${RF_SRC:?RF_SRC not set}
@@ -158,5 +164,113 @@ for e in errors:
 sys.exit(1 if errors else 0)
 PY
 check $? "convert --face arkit: jawOpen follows the sent A, eyeBlink the blinks"
+
+# ---- VMC out, received by npm osc ----
+# recv_vmc NAME SERVE-ARGS...: serve to a node receiver; NAME.jsonl holds
+# every datagram it got.
+recv_vmc() {
+    local name=$1
+    shift
+    local port
+    port=$(live_port)
+    node "$SRC/tests/node/vmc_recv.js" "$port" "$d/$name.jsonl" 40 >"$d/$name.recv" 2>&1 &
+    local recv=$!
+    live_pids+=("$recv")
+    wait_for "$d/$name.recv" ready 10
+    "$RF_BIN" serve --listen none --no-keys --vmc-out "127.0.0.1:$port" "$@" \
+        </dev/null 2>"$d/$name.serve"
+    check $? "serve --vmc-out $* ($name)"
+    wait_pid "$recv" 20
+}
+recv_vmc vrm0_both --source "replay:$d/vrm0.mocap" --exit-at-end --filter none
+recv_vmc vrm0_vrm --source "replay:$d/vrm0.mocap" --exit-at-end --filter none --vmc-face vrm
+recv_vmc vrm0_arkit --source "replay:$d/vrm0.mocap" --exit-at-end --filter none --vmc-face arkit
+recv_vmc synth_both --source "synthetic:bodies=1,face=1" --duration 1.5
+grep -h "VMC out:" "$d"/*.serve
+python3 - "$d" <<'PY'
+import json, sys
+d = sys.argv[1]
+sent = []
+for l in open(d + "/vrm0.sent"):
+    p = l.split()
+    if p[0] == "frame":
+        sent.append({})
+    else:
+        sent[-1][p[1]] = float(p[2])
+vrm0 = {"A", "I", "U", "E", "O", "Blink", "Blink_L", "Blink_R", "Joy", "Angry", "Sorrow", "Fun",
+        "LookUp", "LookDown", "LookLeft", "LookRight", "Neutral"}
+errors = []
+def frames_of(name):
+    grams = [json.loads(l) for l in open("%s/%s.jsonl" % (d, name))]
+    bad = [g for g in grams if "error" in g]
+    if bad:
+        errors.append("%s: the receiver could not parse %d datagrams: %s" % (name, len(bad), bad[0]))
+    grams = [g for g in grams if "error" not in g]
+    big = max(g["size"] for g in grams) if grams else 0
+    if big > 1472:
+        errors.append("%s: a bundle of %d bytes (over 1472)" % (name, big))
+    frames = []  # consecutive bundles with one time tag are one frame
+    for g in grams:
+        if g["tt"] is None:
+            errors.append("%s: a datagram that is not a bundle" % name)
+            continue
+        if not frames or frames[-1]["tt"] != g["tt"]:
+            frames.append({"tt": g["tt"], "grams": []})
+        frames[-1]["grams"].append(g)
+        addrs = [m[0] for m in g["msgs"]]
+        if "/VMC/Ext/Blend/Apply" in addrs and "/VMC/Ext/Blend/Val" not in addrs:
+            errors.append("%s: Apply in a bundle without blend values" % name)
+    for f in frames:
+        msgs = [m for g in f["grams"] for m in g["msgs"]]
+        f["msgs"] = msgs
+        addrs = [m[0] for m in msgs]
+        f["blend"] = {m[1]: m[2] for m in msgs if m[0] == "/VMC/Ext/Blend/Val"}
+        f["bones"] = [m[1] for m in msgs if m[0] == "/VMC/Ext/Bone/Pos"]
+        if addrs[:3] != ["/VMC/Ext/OK", "/VMC/Ext/T", "/VMC/Ext/Root/Pos"]:
+            errors.append("%s: a frame does not start OK, T, Root" % name)
+        if f["blend"] and addrs[-1] != "/VMC/Ext/Blend/Apply":
+            errors.append("%s: a frame with blend values does not end with Apply" % name)
+        if not f["blend"] and "/VMC/Ext/Blend/Apply" in addrs:
+            errors.append("%s: Apply in a frame without blend values" % name)
+    print("%-10s %3d datagrams, %3d frames (%.1f bundles a frame), largest %d B"
+          % (name, len(grams), len(frames), len(grams) / max(len(frames), 1), big))
+    return frames
+
+both, only_vrm, only_arkit = frames_of("vrm0_both"), frames_of("vrm0_vrm"), frames_of("vrm0_arkit")
+for name, fr in (("both", both), ("vrm", only_vrm), ("arkit", only_arkit)):
+    if len(fr) != len(sent):
+        errors.append("%s: %d frames received, %d in the take" % (name, len(fr), len(sent)))
+# The presets carry the take's values; ARKit's jawOpen follows A.
+worst_p = worst_j = 0.0
+for f, s in zip(both, sent):
+    names = set(f["blend"])
+    if not vrm0 <= names or "jawOpen" not in names or "eyeBlinkLeft" not in names:
+        errors.append("both: a frame without the VRM presets and ARKit names")
+        break
+    for k in vrm0:
+        worst_p = max(worst_p, abs(f["blend"][k] - s[k]))
+    jaw = max(s["A"], 0.5 * s["O"], 0.35 * s["E"], 0.2 * s["I"], 0.15 * s["U"])
+    worst_j = max(worst_j, abs(f["blend"]["jawOpen"] - jaw))
+print("both: VRM presets within %.2g of the take, jawOpen within %.2g of the sent A's mouth"
+      % (worst_p, worst_j))
+if worst_p > 2e-6 or worst_j > 2e-6:
+    errors.append("the presets or jawOpen differ from the take")
+if any(set(f["blend"]) != vrm0 for f in only_vrm):
+    errors.append("--vmc-face vrm sent other names than the 17 presets")
+if any(set(f["blend"]) & vrm0 or len(f["blend"]) != 52 for f in only_arkit):
+    errors.append("--vmc-face arkit sent presets, or not the 52 ARKit names")
+# A body: one frame's 51 bones split over bundles of one time tag.
+synth = frames_of("synth_both")
+per = sorted(set(len(f["grams"]) for f in synth))
+if len(synth) < 40 or any(len(f["bones"]) != 51 for f in synth) or per[0] < 2:
+    errors.append("synthetic: %d frames, bones %s, bundles a frame %s"
+                  % (len(synth), sorted(set(len(f["bones"]) for f in synth)), per))
+if synth and not (vrm0 <= set(synth[0]["blend"]) and "jawOpen" in synth[0]["blend"]):
+    errors.append("synthetic (Kinect face): presets and ARKit names missing")
+for e in errors[:12]:
+    print("  " + e)
+sys.exit(1 if errors else 0)
+PY
+check $? "VMC out to npm osc: presets and ARKit names from a face take, no bundle over 1472 B"
 
 live_finish

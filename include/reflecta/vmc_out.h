@@ -2,10 +2,9 @@
  * vmc_out.h - VMC protocol output (OSC over UDP, REFERENCE.md 2.4) and the
  * Unity HumanBodyBones vocabulary it shares with the vmc: source.
  *
- * One OSC bundle a frame: /VMC/Ext/OK, /VMC/Ext/T, /VMC/Ext/Root/Pos,
- * /VMC/Ext/Bone/Pos for every mapped bone (a local pose in Unity's
- * left-handed frame), /VMC/Ext/Blend/Val for each blend shape, then
- * /VMC/Ext/Blend/Apply.
+ * One OSC bundle a frame (split below 1472 B, one time tag): /VMC/Ext/OK, /VMC/Ext/T,
+ * /VMC/Ext/Root/Pos, /VMC/Ext/Bone/Pos for every mapped bone (a local pose in Unity's left-handed
+ * frame), /VMC/Ext/Blend/Val for each blend shape, then /VMC/Ext/Blend/Apply.
  *
  * Bones come from the live bone solve (solve_live.h) of the frame's first
  * tracked Kinect body onto the Mecanim rig, so position-only sources
@@ -15,13 +14,17 @@
  * it, and its position is the performer's rest offset. Hips carries the
  * performer's place: the first sample's spot at the rest pose's hip
  * height, so the avatar starts on the origin with its feet on the floor.
- * The root stays at the origin. Kinect 17 face units go out as ARKit
- * names, other face sets under their own names.
+ * The root stays at the origin. The face goes out as ARKit names (Kinect's
+ * 17 units as 19 ARKit shapes; VRM and mixed sets mapped to ARKit by name;
+ * other sets under their own names) and as the VRM 0.x presets (mapped
+ * from any set, face.h), as rf_vmc_out_set_face chooses.
  */
 #ifndef REFLECTA_VMC_OUT_H
 #define REFLECTA_VMC_OUT_H
 
 #include "reflecta/common.h"
+#include <stddef.h>
+
 #include "reflecta/take.h"
 
 RF_BEGIN_DECL
@@ -49,17 +52,36 @@ RF_EXTERN rf_quat rf_vmc_from_rig_quat(rf_quat q);
 
 typedef struct rf_vmc_out rf_vmc_out;
 
+/* Which blend-shape names go out (--vmc-face). */
+typedef enum {
+    RF_VMC_FACE_BOTH = 0, /* ARKit names and the VRM 0.x presets (the default) */
+    RF_VMC_FACE_VRM = 1,  /* the VRM presets only: A I U E O, Blink, Blink_L/R, Joy, Angry,
+                           * Sorrow, Fun, LookUp/Down/Left/Right, Neutral */
+    RF_VMC_FACE_ARKIT = 2 /* ARKit ("Perfect Sync") names only */
+} rf_vmc_face;
+
 /* Opens a sender to "HOST:PORT" (39539 is the receivers' default). */
 RF_EXTERN int rf_vmc_out_open(rf_vmc_out **out, const char *host_port);
 /* 1: the avatar mirrors the performer (their left drives its right, face
  * shapes too); 0 (the default): it moves as they do. */
 RF_EXTERN void rf_vmc_out_set_mirror(rf_vmc_out *v, int mirror);
-/* Sends frame as one bundle; frames without a body send no bones. 0, or
+/* Sends frame as bundles of at most 1472 bytes (an Ethernet MTU less the
+ * IP and UDP headers), every bundle of a frame with the same time tag, in
+ * order: OK, T, Root/Pos, the bones, the blend values, Apply (only when
+ * there are blend values); frames without a body send no bones. 0, or
  * RF_EIO (the datagram was refused; the sender stays usable), or the bone
  * solve's error (reported once; the bundle went out without bones). */
 RF_EXTERN int rf_vmc_out_send(rf_vmc_out *v, const rf_frame *frame, const rf_take_meta *meta);
 /* Bundles sent so far. */
 RF_EXTERN unsigned long long rf_vmc_out_count(const rf_vmc_out *v);
+/* The blend names that go out (default RF_VMC_FACE_BOTH). */
+RF_EXTERN void rf_vmc_out_set_face(rf_vmc_out *v, rf_vmc_face face);
+/* "both", "vrm" or "arkit"; 0 or RF_EINVAL. */
+RF_EXTERN int rf_vmc_face_parse(const char *text, rf_vmc_face *out);
+/* Frames sent so far (each one or more bundles). */
+RF_EXTERN unsigned long long rf_vmc_out_frames(const rf_vmc_out *v);
+/* The largest bundle sent, bytes (at most 1472). */
+RF_EXTERN size_t rf_vmc_out_largest(const rf_vmc_out *v);
 RF_EXTERN void rf_vmc_out_free(rf_vmc_out *v);
 
 RF_END_DECL

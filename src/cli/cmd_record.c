@@ -11,6 +11,7 @@
 #include "cli.h"
 #include "reflecta/error.h"
 #include "reflecta/server.h"
+#include "reflecta/vmc_out.h"
 
 static rf_server *record_running;
 
@@ -39,6 +40,7 @@ void cmd_record_help(void)
            "                      keeps the source's frames; smooth it at export)\n"
            "  --listen ADDR       also serve clients on ADDR (default: none)\n"
            "  --vmc-out HOST:PORT also send VMC bundles\n"
+           "  --vmc-face SET      their blend names: vrm, arkit or both (default)\n"
            "  -q, --quiet         no log\n"
            "  -h, --help          this help\n");
 }
@@ -89,8 +91,13 @@ int cmd_record(int argc, char **argv)
             opt.listen = next;
         else if (strcmp(a, "--vmc-out") == 0)
             opt.vmc_out = next;
-        else if (strcmp(a, "--duration") == 0 || strcmp(a, "--frames") == 0 ||
-                 strcmp(a, "--idle-stop") == 0 || strcmp(a, "--timeout") == 0) {
+        else if (strcmp(a, "--vmc-face") == 0) {
+            rf_vmc_face face;
+            if (rf_vmc_face_parse(next, &face) < 0)
+                return cli_usage_error("record", "%s", rf_error_last()->message);
+            opt.vmc_face = (int)face;
+        } else if (strcmp(a, "--duration") == 0 || strcmp(a, "--frames") == 0 ||
+                   strcmp(a, "--idle-stop") == 0 || strcmp(a, "--timeout") == 0) {
             if (record_number(next, &v) < 0)
                 return cli_usage_error("record", "%s needs a number, not '%s'", a, next);
             if (strcmp(a, "--duration") == 0)

@@ -12,6 +12,7 @@
 #include "cli.h"
 #include "reflecta/error.h"
 #include "reflecta/server.h"
+#include "reflecta/vmc_out.h"
 #include "reflecta/transport.h"
 
 static rf_server *serve_running;
@@ -50,6 +51,8 @@ void cmd_serve_help(void)
            "                      it, or Escape or q in it, stops the server\n"
            "  --vmc-out HOST:PORT send VMC protocol bundles (receivers use port 39539): the\n"
            "                      first Kinect body on the Mecanim rig, blend shapes\n"
+           "  --vmc-face SET      the VMC blend names: vrm (the VRM presets A I U E O, Blink,\n"
+           "                      Joy...), arkit (Perfect Sync names) or both (default)\n"
            "  --vmc-mirror        the VMC avatar mirrors the performer (default: it moves as\n"
            "                      they do; left is left)\n"
            "  --filter SPEC       filter chain for clients and VMC (default: live; none: raw;\n"
@@ -117,12 +120,13 @@ int cmd_serve(int argc, char **argv)
         if (strcmp(a, "--source") == 0 || strcmp(a, "--listen") == 0 || strcmp(a, "--token") == 0 ||
             strcmp(a, "--record") == 0 || strcmp(a, "--record-dir") == 0 ||
             strcmp(a, "--frames-out") == 0 || strcmp(a, "--window") == 0 ||
-            strcmp(a, "--vmc-out") == 0 || strcmp(a, "--filter") == 0 ||
-            strcmp(a, "--queue") == 0 || strcmp(a, "--duration") == 0 ||
-            strcmp(a, "--frames") == 0 || strcmp(a, "--idle-stop") == 0 ||
-            strcmp(a, "--timeout") == 0 || strcmp(a, "--wait-clients") == 0 ||
-            strcmp(a, "--voice-file") == 0 || strcmp(a, "--voice-device") == 0 ||
-            strcmp(a, "--voice-threshold") == 0 || strcmp(a, "--speak-device") == 0) {
+            strcmp(a, "--vmc-out") == 0 || strcmp(a, "--vmc-face") == 0 ||
+            strcmp(a, "--filter") == 0 || strcmp(a, "--queue") == 0 ||
+            strcmp(a, "--duration") == 0 || strcmp(a, "--frames") == 0 ||
+            strcmp(a, "--idle-stop") == 0 || strcmp(a, "--timeout") == 0 ||
+            strcmp(a, "--wait-clients") == 0 || strcmp(a, "--voice-file") == 0 ||
+            strcmp(a, "--voice-device") == 0 || strcmp(a, "--voice-threshold") == 0 ||
+            strcmp(a, "--speak-device") == 0) {
             if (!next)
                 return cli_usage_error("serve", "%s needs a value", a);
             i++;
@@ -145,7 +149,12 @@ int cmd_serve(int argc, char **argv)
                 opt.window = next;
             } else if (strcmp(a, "--vmc-out") == 0)
                 opt.vmc_out = next;
-            else if (strcmp(a, "--filter") == 0)
+            else if (strcmp(a, "--vmc-face") == 0) {
+                rf_vmc_face face;
+                if (rf_vmc_face_parse(next, &face) < 0)
+                    return cli_usage_error("serve", "%s", rf_error_last()->message);
+                opt.vmc_face = (int)face;
+            } else if (strcmp(a, "--filter") == 0)
                 opt.filter = next;
             else if (strcmp(a, "--voice-device") == 0)
                 opt.voice_device = next;

@@ -413,8 +413,10 @@ int rf_server_create(rf_server **out, const char *source_spec, const rf_server_o
     }
     if (s->opt.vmc_out && (err = rf_vmc_out_open(&s->vmc, s->opt.vmc_out)) < 0)
         goto fail;
-    if (s->vmc)
+    if (s->vmc) {
         rf_vmc_out_set_mirror(s->vmc, s->opt.vmc_mirror);
+        rf_vmc_out_set_face(s->vmc, (rf_vmc_face)s->opt.vmc_face);
+    }
     int64_t now = rf_mono_ns();
     if (open_source(s, now) < 0 && s->opt.require_source) {
         err = rf_error_last()->code < 0 ? rf_error_last()->code : RF_EIO;
@@ -502,6 +504,10 @@ static void summary(rf_server *s)
         (unsigned long long)st.clients_total, (unsigned long long)st.dropped,
         (unsigned long long)st.bad_input, (unsigned long long)st.source_errors,
         (unsigned long long)st.vmc_bundles);
+    if (s->vmc && rf_vmc_out_frames(s->vmc))
+        rf__server_log(s, "VMC out: %llu frames in %llu bundles, the largest %zu bytes",
+                       rf_vmc_out_frames(s->vmc), rf_vmc_out_count(s->vmc),
+                       rf_vmc_out_largest(s->vmc));
     if (st.vmc_errors)
         rf__server_log(s, "VMC out: %llu errors", (unsigned long long)st.vmc_errors);
     if (s->voice)

@@ -123,9 +123,33 @@ rf_quat rf_vmc_from_rig_quat(rf_quat q)
 
 /* ---- the sender ---- */
 
+#define VMC_MAX_DATAGRAM 1472 /* an Ethernet MTU less the IP and UDP headers */
+#define VMC_MAX_MSGS     (RF_HUMAN_BONES + 3 * RF_MAX_FACE_CHANNELS + 8)
+
+typedef struct {
+    lo_message m;
+    const char *path;
+    size_t len; /* serialized, with the path */
+} vmc_msg;
+
+/* A face mapper for one stream's face channels (made when they change). */
+typedef struct {
+    rf_face_mapper *mapper;
+    int failed; /* the channels reach no preset: nothing to send */
+    rf_face_set set;
+    size_t count;
+    char names[RF_MAX_FACE_CHANNELS][40];
+} vmc_face_map;
+
 struct rf_vmc_out {
     lo_address addr;
-    unsigned long long sent;
+    unsigned long long sent;   /* bundles (datagrams) */
+    unsigned long long frames; /* frames sent */
+    size_t largest;            /* the largest bundle, bytes */
+    rf_vmc_face face;
+    vmc_face_map to_vrm, to_arkit;
+    vmc_msg msgs[VMC_MAX_MSGS];
+    size_t nmsgs;
     char target[300];
     int mirror;
     rf_live_solver *solver; /* made at the first Kinect frame */
@@ -171,9 +195,23 @@ void rf_vmc_out_set_mirror(rf_vmc_out *v, int mirror)
     v->solver = NULL;
 }
 
-static void add_pose(lo_bundle b, const char *path, const char *name, rf_vec3 p, rf_quat q)
+/* Queues message m for the frame's bundles. */
+static void push(rf_vmc_out *v, const char *path, lo_message m)
+{
+    if (!m)
+        return;
+    if (v->nmsgs == VMC_MAX_MSGS) {
+        lo_message_free(m);
+        return;
+    }
+    v->msgs[v->nmsgs++] = (vmc_msg){m, path, lo_message_length(m, path)};
+}
+
+static void add_pose(rf_vmc_out *v, const char *path, const char *name, rf_vec3 p, rf_quat q)
 {
     lo_message m = lo_message_new();
+    if (!m)
+        return;
     lo_message_add_string(m, name);
     lo_message_add_float(m, p.x);
     lo_message_add_float(m, p.y);
@@ -182,7 +220,7 @@ static void add_pose(lo_bundle b, const char *path, const char *name, rf_vec3 p,
     lo_message_add_float(m, q.y);
     lo_message_add_float(m, q.z);
     lo_message_add_float(m, q.w);
-    lo_bundle_add_message(b, path, m);
+    push(v, path, m);
 }
 
 /*
@@ -192,7 +230,7 @@ static void add_pose(lo_bundle b, const char *path, const char *name, rf_vec3 p,
  * the feet on the floor (the rest pose's hip height). Returns 0 when
  * nothing was solved; a solver error is reported once and sends no bones.
  */
-static int add_bones(rf_vmc_out *v, lo_bundle b, const rf_frame *frame, const rf_take_meta *meta)
+static int add_bones(rf_vmc_out *v, const rf_frame *frame, const rf_take_meta *meta)
 {
     if (!v->solver && !v->solver_failed) {
         rf_solve_options opt;
@@ -224,63 +262,210 @@ static int add_bones(rf_vmc_out *v, lo_bundle b, const rf_frame *frame, const rf
         if (bone->end_site || rf_human_bone_from_name(bone->name) < 0)
             continue;
         rf_vec3 p = rf_vmc_from_rig_vec3(i == 0 ? at : bone->offset);
-        add_pose(b, "/VMC/Ext/Bone/Pos", bone->name, p, rf_vmc_from_rig_quat(pose.local[i]));
+        add_pose(v, "/VMC/Ext/Bone/Pos", bone->name, p, rf_vmc_from_rig_quat(pose.local[i]));
     }
     return 1;
 }
 
-int rf_vmc_out_send(rf_vmc_out *v, const rf_frame *frame, const rf_take_meta *meta)
+/* ---- the face: VRM presets and ARKit names ---- */
+
+/* (Re)makes map for meta's face channels to map_name; 1 when usable. */
+static int face_map_for(vmc_face_map *fm, const rf_take_meta *meta, const char *map_name)
 {
-    lo_bundle b = lo_bundle_new(LO_TT_IMMEDIATE);
-    lo_message m;
-    if (!b)
-        return rf_error_set(RF_ENOMEM, v->target, 0, 0, "out of memory");
-    int body = (frame->flags & RF_FRAME_BODY) ? rf_frame_first_tracked_body(frame) : -1;
-    /* loaded, calibration state (3 calibrated), calibration mode (0 normal),
-     * tracking status (1 good, 0 lost) */
-    m = lo_message_new();
-    lo_message_add_int32(m, 1);
-    lo_message_add_int32(m, 3);
-    lo_message_add_int32(m, 0);
-    lo_message_add_int32(m, body >= 0 ? 1 : 0);
-    lo_bundle_add_message(b, "/VMC/Ext/OK", m);
-    m = lo_message_new();
-    lo_message_add_float(m, (float)((double)frame->t_us / 1e6));
-    lo_bundle_add_message(b, "/VMC/Ext/T", m);
-    add_pose(b, "/VMC/Ext/Root/Pos", "root", rf_vec3_make(0, 0, 0), rf_quat_identity());
-    int solved = 0;
-    if (body >= 0 && meta->joint_set == RF_JOINTS_KINECT2)
-        solved = add_bones(v, b, frame, meta);
-    if (frame->flags & RF_FRAME_FACE) {
+    size_t n = meta->face_channel_count;
+    if (fm->mapper || fm->failed) {
+        int same = fm->set == meta->face_set && fm->count == n;
+        for (size_t i = 0; same && i < n; i++)
+            same = strcmp(fm->names[i], meta->face_channel_names[i]) == 0;
+        if (same)
+            return fm->mapper != NULL;
+        rf_face_mapper_free(fm->mapper);
+        memset(fm, 0, sizeof *fm);
+    }
+    fm->set = meta->face_set;
+    fm->count = n;
+    for (size_t i = 0; i < n; i++)
+        memcpy(fm->names[i], meta->face_channel_names[i], sizeof fm->names[i]);
+    if (rf_face_mapper_create(&fm->mapper, meta, map_name, NULL, RF_FACE_FIXED) < 0) {
+        rf_error_clear(); /* channels without a counterpart: nothing of this kind */
+        fm->mapper = NULL;
+        fm->failed = 1;
+    }
+    return fm->mapper != NULL;
+}
+
+/* The face weights of frame mapped with fm (0..1 per target), or NULL. */
+static const rf_face_map *face_mapped(vmc_face_map *fm, const rf_frame *frame, float *out)
+{
+    rf_frame tmp;
+    tmp.flags = RF_FRAME_FACE;
+    tmp.face = frame->face;
+    rf_face_mapper_apply(fm->mapper, &tmp);
+    const rf_face_map *map = rf_face_mapper_map(fm->mapper);
+    float scale = map && map->native_scale > 0 ? 0.01f / map->native_scale : 1.0f;
+    for (size_t i = 0; map && i < map->target_count; i++)
+        out[i] = clamp01(tmp.face.weights[i] * scale);
+    return map;
+}
+
+static void add_blend(rf_vmc_out *v, const char *name, float value)
+{
+    lo_message m = lo_message_new();
+    if (!m)
+        return;
+    lo_message_add_string(m, name);
+    lo_message_add_float(m, value);
+    push(v, "/VMC/Ext/Blend/Val", m);
+}
+
+/* The blend values of frame: ARKit names (Kinect's 17 units as their 19
+ * ARKit shapes, other sets mapped to ARKit by name, else as they are
+ * named) and the VRM 0.x presets, as the face mode asks. Returns how many. */
+static size_t add_face(rf_vmc_out *v, const rf_frame *frame, const rf_take_meta *meta)
+{
+    size_t n0 = v->nmsgs;
+    float w[RF_MAX_FACE_CHANNELS];
+    char name[48];
+    if (v->face != RF_VMC_FACE_VRM) {
         blend blends[RF_MAX_FACE_CHANNELS];
         size_t n = 0;
+        const rf_face_map *map;
         if (meta->face_set == RF_FACE_KINECT17) {
             n = kinect_blends(blends, frame->face.weights);
+        } else if (meta->face_set != RF_FACE_ARKIT52 && face_map_for(&v->to_arkit, meta, "arkit") &&
+                   (map = face_mapped(&v->to_arkit, frame, w)) != NULL) {
+            for (size_t i = 0; i < map->target_count; i++)
+                blends[n++] = (blend){map->targets[i], w[i]};
         } else {
             for (size_t i = 0; i < meta->face_channel_count && i < RF_MAX_FACE_CHANNELS; i++)
                 blends[n++] = (blend){meta->face_channel_names[i], frame->face.weights[i]};
         }
         for (size_t i = 0; i < n; i++) {
-            char name[48];
             if (v->mirror)
                 rf_face_mirror_name(name, sizeof name, blends[i].name);
             else
                 snprintf(name, sizeof name, "%s", blends[i].name);
-            m = lo_message_new();
-            lo_message_add_string(m, name);
-            lo_message_add_float(m, blends[i].value);
-            lo_bundle_add_message(b, "/VMC/Ext/Blend/Val", m);
+            add_blend(v, name, blends[i].value);
         }
     }
-    m = lo_message_new();
-    lo_bundle_add_message(b, "/VMC/Ext/Blend/Apply", m);
-    int rc = lo_send_bundle(v->addr, b);
-    lo_bundle_free_recursive(b);
+    if (v->face != RF_VMC_FACE_ARKIT && face_map_for(&v->to_vrm, meta, "vrm")) {
+        const rf_face_map *map = face_mapped(&v->to_vrm, frame, w);
+        for (size_t i = 0; map && i < map->target_count; i++) {
+            /* Mirrored: blinkLeft drives the avatar's right eye. */
+            if (v->mirror)
+                rf_face_mirror_name(name, sizeof name, map->targets[i]);
+            else
+                snprintf(name, sizeof name, "%s", map->targets[i]);
+            const char *v0 = rf_face_vrm0_name(name);
+            if (v0) /* the names VRM 0.x avatars (VSeeFace...) react to */
+                add_blend(v, v0, w[i]);
+        }
+    }
+    return v->nmsgs - n0;
+}
+
+/* ---- bundles ---- */
+
+/* Sends the queued messages as bundles of at most VMC_MAX_DATAGRAM bytes,
+ * all with one time tag (a frame is one instant however it is split), in
+ * order; Apply goes with the last blend value. */
+static int send_bundles(rf_vmc_out *v)
+{
+    lo_timetag tt;
+    lo_timetag_now(&tt);
+    int rc = 0;
+    size_t i = 0;
+    while (i < v->nmsgs && rc == 0) {
+        lo_bundle b = lo_bundle_new(tt);
+        if (!b)
+            return rf_error_set(RF_ENOMEM, v->target, 0, 0, "out of memory");
+        size_t size = 16; /* "#bundle\0" and the time tag */
+        size_t first = i;
+        while (i < v->nmsgs) {
+            size_t need = 4 + v->msgs[i].len;
+            /* The last blend value and Apply travel together. */
+            if (i + 2 == v->nmsgs && strcmp(v->msgs[i + 1].path, "/VMC/Ext/Blend/Apply") == 0)
+                need += 4 + v->msgs[i + 1].len;
+            if (i > first && size + need > VMC_MAX_DATAGRAM)
+                break;
+            size += 4 + v->msgs[i].len;
+            lo_bundle_add_message(b, v->msgs[i].path, v->msgs[i].m);
+            i++;
+        }
+        size_t len = lo_bundle_length(b);
+        if (len > v->largest)
+            v->largest = len;
+        if (lo_send_bundle(v->addr, b) < 0)
+            rc = rf_error_set(RF_EIO, v->target, 0, 0, "VMC send failed: %s",
+                              lo_address_errstr(v->addr));
+        else
+            v->sent++;
+        lo_bundle_free_recursive(b); /* its messages and paths */
+    }
+    for (size_t k = i; k < v->nmsgs; k++) /* never bundled (a send failed) */
+        lo_message_free(v->msgs[k].m);
+    v->nmsgs = 0;
+    return rc;
+}
+
+int rf_vmc_out_send(rf_vmc_out *v, const rf_frame *frame, const rf_take_meta *meta)
+{
+    lo_message m;
+    int body = (frame->flags & RF_FRAME_BODY) ? rf_frame_first_tracked_body(frame) : -1;
+    v->nmsgs = 0;
+    /* loaded, calibration state (3 calibrated), calibration mode (0 normal),
+     * tracking status (1 good, 0 lost) */
+    if ((m = lo_message_new()) != NULL) {
+        lo_message_add_int32(m, 1);
+        lo_message_add_int32(m, 3);
+        lo_message_add_int32(m, 0);
+        lo_message_add_int32(m, body >= 0 ? 1 : 0);
+        push(v, "/VMC/Ext/OK", m);
+    }
+    if ((m = lo_message_new()) != NULL) {
+        lo_message_add_float(m, (float)((double)frame->t_us / 1e6));
+        push(v, "/VMC/Ext/T", m);
+    }
+    add_pose(v, "/VMC/Ext/Root/Pos", "root", rf_vec3_make(0, 0, 0), rf_quat_identity());
+    int solved = 0;
+    if (body >= 0 && meta->joint_set == RF_JOINTS_KINECT2)
+        solved = add_bones(v, frame, meta);
+    /* Apply only where there are blend values to apply. */
+    if ((frame->flags & RF_FRAME_FACE) && add_face(v, frame, meta) > 0 &&
+        (m = lo_message_new()) != NULL)
+        push(v, "/VMC/Ext/Blend/Apply", m);
+    int rc = send_bundles(v);
     if (rc < 0)
-        return rf_error_set(RF_EIO, v->target, 0, 0, "VMC send failed: %s",
-                            lo_address_errstr(v->addr));
-    v->sent++;
+        return rc;
+    v->frames++;
     return solved < 0 ? solved : 0;
+}
+
+void rf_vmc_out_set_face(rf_vmc_out *v, rf_vmc_face face)
+{
+    v->face = face;
+}
+
+int rf_vmc_face_parse(const char *text, rf_vmc_face *out)
+{
+    static const char *const names[] = {"both", "vrm", "arkit"};
+    for (int i = 0; i < 3; i++)
+        if (text && strcmp(text, names[i]) == 0) {
+            *out = (rf_vmc_face)i;
+            return 0;
+        }
+    return rf_error_set(RF_EINVAL, NULL, 0, 0, "--vmc-face is vrm, arkit or both, not '%.40s'",
+                        text ? text : "");
+}
+
+unsigned long long rf_vmc_out_frames(const rf_vmc_out *v)
+{
+    return v->frames;
+}
+
+size_t rf_vmc_out_largest(const rf_vmc_out *v)
+{
+    return v->largest;
 }
 
 unsigned long long rf_vmc_out_count(const rf_vmc_out *v)
@@ -293,6 +478,8 @@ void rf_vmc_out_free(rf_vmc_out *v)
     if (!v)
         return;
     rf_live_solver_free(v->solver);
+    rf_face_mapper_free(v->to_vrm.mapper);
+    rf_face_mapper_free(v->to_arkit.mapper);
     lo_address_free(v->addr);
     free(v);
 }
