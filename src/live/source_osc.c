@@ -8,7 +8,8 @@
  * (lo_message_deserialise) from an aligned copy. Neither protocol marks the
  * end of a frame, so a frame is complete when a value it already holds
  * comes again, when every body is whole (kinect-osc) or on
- * /VMC/Ext/Blend/Apply (vmc), or after 20 ms without a message.
+ * /VMC/Ext/Blend/Apply (vmc), or after 20 ms without a message (vmc:
+ * 100 ms, as one frame may come in several bundles).
  * Anything malformed is counted and dropped.
  */
 #include <errno.h>
@@ -32,10 +33,13 @@
 #include "reflecta/source.h"
 #include "reflecta/vmc_out.h"
 
-#define OSC_IDLE_NS   20000000 /* a frame is flushed after 20 ms of silence */
-#define OSC_READY     8        /* completed frames waiting for poll */
-#define OSC_MAX_DEPTH 4        /* nested bundles */
-#define VMC_UNKNOWN   8        /* blend-shape names not known, listed in the note */
+#define OSC_IDLE_NS 20000000 /* a frame is flushed after 20 ms of silence */
+#define VMC_IDLE_NS                                                                                \
+    100000000           /* vmc: 100 ms, as a frame may come in several                             \
+                         * bundles and ends at Apply or the next frame */
+#define OSC_READY     8 /* completed frames waiting for poll */
+#define OSC_MAX_DEPTH 4 /* nested bundles */
+#define VMC_UNKNOWN   8 /* blend-shape names not known, listed in the note */
 
 typedef struct osc_src osc_src;
 typedef void (*osc_handler)(osc_src *s, const char *path, const char *types, lo_arg **argv,
@@ -268,7 +272,7 @@ static int64_t osc_due(void *impl)
     osc_src *s = impl;
     if (s->ready_count)
         return 0;
-    return s->has_pending ? s->last_msg_ns + OSC_IDLE_NS : -1;
+    return s->has_pending ? s->last_msg_ns + (s->vmc ? VMC_IDLE_NS : OSC_IDLE_NS) : -1;
 }
 
 static int osc_poll(void *impl, rf_frame *frame, int64_t now_ns)
@@ -278,7 +282,8 @@ static int osc_poll(void *impl, rf_frame *frame, int64_t now_ns)
         int err = osc_read(s, now_ns);
         if (err < 0)
             return err;
-        if (!s->ready_count && s->has_pending && now_ns - s->last_msg_ns >= OSC_IDLE_NS)
+        if (!s->ready_count && s->has_pending &&
+            now_ns - s->last_msg_ns >= (s->vmc ? VMC_IDLE_NS : OSC_IDLE_NS))
             osc_flush(s, now_ns);
     }
     if (!s->ready_count)
