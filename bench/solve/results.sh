@@ -147,15 +147,19 @@ table() {
       if (kind == "capture") {
         tn = 1.2; tpn = 4.2; td = 1.4; tpd = 4.5
       } else { tn = 1.6; tpn = 5.2; td = 2.0; tpd = 5.5 }
-      printf "| take | body | today: solve alone | today: default export | now: solve alone | now: default export | now vs today (default, mean) | targets (alone %.1f/%.1f, default %.1f/%.1f) |\n", tn, tpn, td, tpd
-      print "|---|---:|---:|---:|---:|---:|---:|---|"
+      sm = kind == "capture" ? "smoother adds (now, mean; at most 3 mm)" : "smoother (now, mean; must lower it)"
+      printf "| take | body | today: solve alone | today: default export | now: solve alone | now: default export | now vs today (default, mean) | %s | targets (alone %.1f/%.1f, default %.1f/%.1f) |\n", sm, tn, tpn, td, tpd
+      print "|---|---:|---:|---:|---:|---:|---:|---:|---|"
       for (i = 0; i < n; i++) {
         k = order[i]; split(k, a, " ")
         d = ((k, "now.default") in m && (k, "base.default") in m) ? m[k, "now.default"] - m[k, "base.default"] : 0
         verdict = ((k, "base.default") in m) ? (d < 0 ? sprintf("better (%+.2f)", d) : sprintf("**not better** (%+.2f)", d)) : "n/a"
+        e = 10 * (m[k, "now.default"] - m[k, "now.none"])
+        bad = kind == "capture" ? e > 3.0 : e > 0
+        eff = sprintf("%s%+.1f mm%s", bad ? "**" : "", e, bad ? "**" : "")
         ok1 = m[k, "now.none"] <= tn && p[k, "now.none"] <= tpn ? "alone ok" : "alone **over**"
         ok2 = m[k, "now.default"] <= td && p[k, "now.default"] <= tpd ? "default ok" : "default **over**"
-        printf "| %s | %s | %s | %s | %s | %s | %s | %s, %s |\n", a[1], a[2], cell(k, "base.none"), cell(k, "base.default"), cell(k, "now.none"), cell(k, "now.default"), verdict, ok1, ok2
+        printf "| %s | %s | %s | %s | %s | %s | %s | %s | %s, %s |\n", a[1], a[2], cell(k, "base.none"), cell(k, "base.default"), cell(k, "now.none"), cell(k, "now.default"), verdict, eff, ok1, ok2
       }
     }' "$1"
 }
@@ -193,6 +197,10 @@ feet() {
         local n
         n=$(basename "$f" .csv)
         local a="$work/$n.base.default.bvh.score" b="$work/$n.now.default.bvh.score"
+        if ! grep -q '^skate_cms=' "$b" 2>/dev/null; then
+            echo "| $n | n/a | n/a | n/a | n/a | n/a (too few Tracked Foot samples) |"
+            continue
+        fi
         printf "| %s | %s | %s | %s | %s | %s |\n" "$n" \
             "$([ -f "$a" ] && get "$a" skate_cms || echo n/a)" "$([ -f "$a" ] && get "$a" penetration_mm || echo n/a)" \
             "$(get "$b" skate_cms)" "$(get "$b" penetration_mm)" "$(get "$b" contact_share)"
