@@ -113,6 +113,9 @@ typedef struct {
     int legacy_clip;         /* m_Legacy: 1 */
     /* FBX */
     int no_mesh; /* 1: the skeleton and its animation only (no mannequin, no face) */
+    /* keyframes (.anim, glTF, FBX): NULL = "reduce" (0.5 degrees, 1 mm of
+     * FK), "all", "reduce:DEG[,MM]" (keys.h) */
+    const char *keys;
 } rf_write_options;
 
 /* Defaults: no flags, body -1, kinect CSV, everything else unset. */

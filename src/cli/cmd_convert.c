@@ -15,6 +15,7 @@
 #include "reflecta/face.h"
 #include "reflecta/filter.h"
 #include "reflecta/format.h"
+#include "reflecta/keys.h"
 
 void cmd_convert_help(void)
 {
@@ -61,6 +62,11 @@ void cmd_convert_help(void)
         "  --legacy-clip       .anim: a legacy clip (m_Legacy 1, the Animation component)\n"
         "  --mesh M            .fbx: mannequin (default: the skinned figure, the face as\n"
         "                      blend shapes) or none (the skeleton and its animation only)\n"
+        "  --keys all|reduce[:DEG[,MM]]\n"
+        "                      .anim, .glb/.gltf: keyframes. reduce (default: 0.5 degrees,\n"
+        "                      1 mm) keeps the keys that hold every joint's FK within DEG\n"
+        "                      degrees and MM millimetres of all of them at every frame,\n"
+        "                      blend shapes within 0.5%%; all keeps a key every frame\n"
         "  --filter CHAIN      noise filter chain ('reflecta filters' lists the stages). Default:\n"
         "                      none for take formats (.mocap, .csv, .json: the data as read),\n"
         "                      offline (the zero-lag smoother) for animation exports (.bvh)\n"
@@ -250,6 +256,13 @@ int cmd_convert(int argc, char **argv)
             opt.no_mesh = strcmp(argv[++i], "none") == 0;
         } else if (strcmp(a, "--legacy-clip") == 0) {
             opt.legacy_clip = 1;
+        } else if (strcmp(a, "--keys") == 0) {
+            if (i + 1 >= argc || rf_keys_options_parse(NULL, argv[i + 1]) < 0)
+                return cli_usage_error("convert",
+                                       "--keys needs all, reduce, reduce:DEG or "
+                                       "reduce:DEG,MM (%s)",
+                                       i + 1 < argc ? rf_error_last()->message : "missing");
+            opt.keys = argv[++i];
         } else if (strcmp(a, "-q") == 0 || strcmp(a, "--quiet") == 0) {
             quiet = 1;
         } else if (a[0] == '-' && a[1]) {

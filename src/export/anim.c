@@ -6,7 +6,11 @@
  * `--- !u!74 &7400000` AnimationClip document with the keys, their order
  * and their shapes as Unity 2019+ writes them (serializedVersion 6).
  *
- * Curves (every curve has one key a grid frame):
+ * Curves (keys on grid frames: every one with opt->keys "all", else, the
+ * default, only those that keep every joint's FK within the bound under
+ * Unity's Hermite rule, with slopes fitted to the reduced curve, never
+ * across a dropped-frame gap: keys.h; the editor curves have the keys of
+ * the curve they split):
  *   m_RotationCurves  one quaternion curve a bone, on the bone's transform
  *                     path; the signs of successive keys agree (no flips)
  *   m_PositionCurves  the root bone's localPosition (metres)
@@ -40,6 +44,8 @@
  *                blendShape.Facial_Blends.<name>.
  *   legacy_clip  1: m_Legacy 1 (the Animation component); no generic
  *                bindings then.
+ *   keys         NULL / "reduce[:DEG[,MM]]" (0.5 degrees, 1 mm; blend
+ *                shapes within 0.5 of 0..100) or "all".
  *   mirror, calibration  as for BVH (solve.h).
  *   body         -1 (default): every body, as the BVH writer does (OUT is
  *                body 1, <stem>.body<k>.anim beside it when there are
@@ -56,6 +62,7 @@
 
 #include "io_impl.h"
 #include "reflecta/export.h"
+#include "reflecta/keys.h"
 #include "reflecta/solve.h"
 
 #define ANIM_PATH_MAX 1024
@@ -74,19 +81,24 @@ typedef struct {
     char (*paths)[ANIM_PATH_MAX]; /* RF_MAX_JOINTS user paths, "" for none */
 } anim_setup;
 
-/* One clip's curves, sampled on the grid. */
+/* One clip's curves, sampled on the grid, and their keys. */
 typedef struct {
     size_t frames;
     double fps;
     size_t bones;                /* animated bones */
     int bone[RF_MAX_JOINTS];     /* rig index of each */
     char (*path)[ANIM_PATH_MAX]; /* RF_MAX_JOINTS transform paths, by rig index */
-    float *rot;                  /* bones * frames * 4, bone-major, Unity frame */
-    int root_pos;                /* 1: a position curve on the root bone */
-    float *pos;                  /* frames * 3 */
-    size_t faces;                /* face curves */
-    float *face;                 /* faces * frames, 0..100 */
+    size_t rig_bones;            /* every bone of the rig (End Sites included) */
+    int parent[RF_MAX_JOINTS];
+    rf_vec3 offset[RF_MAX_JOINTS]; /* Unity frame */
+    float *rot;                    /* rig_bones * frames * 4, bone-major, Unity frame */
+    int root_pos;                  /* 1: a position curve on the root bone */
+    float *pos;                    /* frames * 3 */
+    size_t faces;                  /* face curves */
+    float *face;                   /* faces * frames, 0..100 */
     char face_attr[RF_MAX_FACE_CHANNELS][64];
+    uint8_t *fixed;      /* frames: keys kept on every curve (dropped-frame gaps) */
+    rf_keys_result keys; /* the keys of each curve (rf_keys_reduce) */
 } anim_clip;
 
 /* ---- CRC-32 (IEEE), Unity's hash of binding paths and attributes ---- */
@@ -186,27 +198,19 @@ static void anim_value(FILE *fp, const float *v, int comps)
     fputc('}', fp);
 }
 
-/* Slope of component c at key k: central differences inside, one-sided
- * at the ends, 0 for a single key. */
-static float anim_slope(const float *v, size_t stride, size_t n, size_t k, double dt)
-{
-    if (n < 2)
-        return 0.0f;
-    size_t a = k > 0 ? k - 1 : 0, b = k + 1 < n ? k + 1 : n - 1;
-    return (float)(((double)v[b * stride] - (double)v[a * stride]) / ((double)(b - a) * dt));
-}
-
-/* The `curve:` block of one curve: key k component c is v[k*stride + c]. */
-static void anim_curve(FILE *fp, const float *v, size_t stride, int comps, const anim_clip *cl)
+/* The `curve:` block of one curve: frame k component c is v[k*stride + c];
+ * its keys are kc's, their slopes kc->slope from component comp0 on (the
+ * Hermite slopes Unity evaluates: in and out the same). */
+static void anim_curve(FILE *fp, const float *v, size_t stride, int comps, const rf_keys_curve *kc,
+                       int comp0, const anim_clip *cl)
 {
     static const float third[4] = {0.33333334f, 0.33333334f, 0.33333334f, 0.33333334f};
     double dt = 1.0 / cl->fps;
     char b[40];
     fputs("  - curve:\n      serializedVersion: 2\n      m_Curve:\n", fp);
-    for (size_t k = 0; k < cl->frames; k++) {
-        float slope[4];
-        for (int c = 0; c < comps; c++)
-            slope[c] = anim_slope(v + c, stride, cl->frames, k, dt);
+    for (size_t i = 0; i < kc->count; i++) {
+        size_t k = kc->frame[i];
+        const float *slope = kc->slope + i * (size_t)kc->comps + comp0;
         fprintf(fp, "      - serializedVersion: 3\n        time: %s\n        value: ",
                 anim_num(b, (float)((double)k * dt)));
         anim_value(fp, v + k * stride, comps);
@@ -262,22 +266,24 @@ static void anim_floats(FILE *fp, const anim_clip *cl, const anim_setup *su, int
     size_t f = cl->frames;
     for (size_t i = 0; su->style2015 && i < cl->bones; i++)
         for (int c = 0; c < 4; c++) {
-            anim_curve(fp, cl->rot + i * f * 4 + c, 4, 1, cl);
-            anim_float_tail(fp, rot_attr_2015[c], cl->path[cl->bone[i]], 4);
+            size_t b = (size_t)cl->bone[i];
+            anim_curve(fp, cl->rot + b * f * 4 + c, 4, 1, &cl->keys.rot[b], c, cl);
+            anim_float_tail(fp, rot_attr_2015[c], cl->path[b], 4);
         }
     for (size_t i = 0; !su->style2015 && editor && i < cl->bones; i++) {
+        size_t b = (size_t)cl->bone[i];
         if (i == 0 && cl->root_pos)
             for (int c = 0; c < 3; c++) {
-                anim_curve(fp, cl->pos + c, 3, 1, cl);
-                anim_float_tail(fp, pos_attr[c], cl->path[cl->bone[0]], 4);
+                anim_curve(fp, cl->pos + c, 3, 1, &cl->keys.pos, c, cl);
+                anim_float_tail(fp, pos_attr[c], cl->path[b], 4);
             }
         for (int c = 0; c < 4; c++) {
-            anim_curve(fp, cl->rot + i * f * 4 + c, 4, 1, cl);
-            anim_float_tail(fp, rot_attr[c], cl->path[cl->bone[i]], 4);
+            anim_curve(fp, cl->rot + b * f * 4 + c, 4, 1, &cl->keys.rot[b], c, cl);
+            anim_float_tail(fp, rot_attr[c], cl->path[b], 4);
         }
     }
     for (size_t i = 0; i < cl->faces; i++) {
-        anim_curve(fp, cl->face + i * f, 1, 1, cl);
+        anim_curve(fp, cl->face + i * f, 1, 1, &cl->keys.scalar[i], 0, cl);
         anim_float_tail(fp, cl->face_attr[i], su->face_path, 137);
     }
 }
@@ -299,13 +305,14 @@ static void anim_write_clip(FILE *fp, const char *name, const anim_clip *cl, con
             su->legacy);
     fputs(vectors ? "  m_RotationCurves:\n" : "  m_RotationCurves: []\n", fp);
     for (size_t i = 0; vectors && i < cl->bones; i++) {
-        anim_curve(fp, cl->rot + i * f * 4, 4, 4, cl);
-        anim_path_tail(fp, cl->path[cl->bone[i]]);
+        size_t bi = (size_t)cl->bone[i];
+        anim_curve(fp, cl->rot + bi * f * 4, 4, 4, &cl->keys.rot[bi], 0, cl);
+        anim_path_tail(fp, cl->path[bi]);
     }
     fputs("  m_CompressedRotationCurves: []\n  m_EulerCurves: []\n", fp);
     if (vectors && cl->root_pos) {
         fputs("  m_PositionCurves:\n", fp);
-        anim_curve(fp, cl->pos, 3, 3, cl);
+        anim_curve(fp, cl->pos, 3, 3, &cl->keys.pos, 0, cl);
         anim_path_tail(fp, cl->path[cl->bone[0]]);
     } else {
         fputs("  m_PositionCurves: []\n", fp);
@@ -476,6 +483,8 @@ static void anim_clip_free(anim_clip *cl)
     free(cl->pos);
     free(cl->face);
     free(cl->path);
+    free(cl->fixed);
+    rf_keys_result_dispose(&cl->keys);
     memset(cl, 0, sizeof *cl);
 }
 
@@ -506,10 +515,19 @@ static int anim_sample(anim_clip *cl, const rf_motion *m, const rf_export_face *
             snprintf(cl->face_attr[i], sizeof cl->face_attr[i], "blendShape.%s%s",
                      su->style2015 ? "Facial_Blends." : "", face->names[i]);
     }
-    cl->rot = malloc((cl->bones ? cl->bones : 1) * f * 4 * sizeof *cl->rot);
+    if (m && cl->bones) {
+        cl->rig_bones = m->rig.count;
+        for (size_t b = 0; b < cl->rig_bones; b++) {
+            rf_vec3 o = m->rig.bones[b].offset;
+            cl->parent[b] = m->rig.bones[b].parent;
+            cl->offset[b] = rf_vec3_make(o.x, o.y, -o.z);
+        }
+    }
+    cl->rot = malloc((cl->rig_bones ? cl->rig_bones : 1) * f * 4 * sizeof *cl->rot);
     cl->pos = malloc(f * 3 * sizeof *cl->pos);
     cl->face = malloc((cl->faces ? cl->faces : 1) * f * sizeof *cl->face);
-    if (!cl->rot || !cl->pos || !cl->face)
+    cl->fixed = calloc(f, 1);
+    if (!cl->rot || !cl->pos || !cl->face || !cl->fixed)
         return rf_error_set(RF_ENOMEM, where, 0, 0, "out of memory for %zu frames", f);
     float w[RF_MAX_FACE_CHANNELS];
     memset(w, 0, sizeof w);
@@ -522,8 +540,8 @@ static int anim_sample(anim_clip *cl, const rf_motion *m, const rf_export_face *
             cl->pos[k * 3 + 0] = root.x;
             cl->pos[k * 3 + 1] = root.y;
             cl->pos[k * 3 + 2] = -root.z;
-            for (size_t i = 0; i < cl->bones; i++) {
-                rf_quat q = rf_quat_normalize(pose.local[cl->bone[i]]);
+            for (size_t i = 0; i < cl->rig_bones; i++) {
+                rf_quat q = rf_quat_normalize(pose.local[i]);
                 q = rf_quat_make(-q.x, -q.y, q.z, q.w);
                 float *v = cl->rot + (i * f + k) * 4;
                 if (k > 0) {
@@ -543,6 +561,59 @@ static int anim_sample(anim_clip *cl, const rf_motion *m, const rf_export_face *
             for (size_t i = 0; i < cl->faces; i++)
                 cl->face[i * f + k] = 100.0f * w[i];
         }
+    }
+    return 0;
+}
+
+/* The keys of every curve: all of them, or reduced under the FK bound
+ * (keys.h), never across a dropped-frame gap of body m. */
+static int anim_keys(anim_clip *cl, const rf_motion *m, const rf_export_grid *g,
+                     const rf_write_options *opt, const char *where)
+{
+    rf_keys_options ko;
+    rf_keys_input in;
+    size_t f = cl->frames;
+    uint8_t animated[RF_MAX_JOINTS];
+    int err;
+    rf_keys_options_init(&ko);
+    if (opt->keys && (err = rf_keys_options_parse(&ko, opt->keys)) < 0)
+        return err;
+    double *t = malloc(f * sizeof *t);
+    int64_t *t_us = malloc(f * sizeof *t_us);
+    if (!t || !t_us) {
+        free(t);
+        free(t_us);
+        return rf_error_set(RF_ENOMEM, where, 0, 0, "out of memory");
+    }
+    for (size_t k = 0; k < f; k++) {
+        t[k] = (double)k / cl->fps;
+        t_us[k] = rf_export_grid_time(g, k);
+    }
+    if (m && cl->rig_bones)
+        rf_keys_gap_frames(cl->fixed, t_us, f, m->t_us, m->count, g->gap_us);
+    memset(animated, 0, sizeof animated);
+    for (size_t i = 0; i < cl->bones; i++)
+        animated[cl->bone[i]] = 1;
+    memset(&in, 0, sizeof in);
+    in.interp = RF_KEYS_HERMITE;
+    in.frames = f;
+    in.t = t;
+    in.bones = cl->rig_bones;
+    in.parent = cl->parent;
+    in.offset = cl->offset;
+    in.rot = cl->rot;
+    in.animated = animated;
+    in.root_pos = cl->root_pos ? cl->pos : NULL;
+    in.scalars = cl->faces;
+    in.scalar = cl->face;
+    in.fixed = cl->fixed;
+    err = rf_keys_reduce(&cl->keys, &in, &ko);
+    free(t);
+    free(t_us);
+    if (err < 0) {
+        char msg[512];
+        snprintf(msg, sizeof msg, "%s", rf_error_last()->message);
+        return rf_error_set(err, where, 0, 0, "%s", msg);
     }
     return 0;
 }
@@ -580,6 +651,8 @@ static int anim_write_body(FILE *fp, const char *path, anim_writer *aw, const ui
         solved = 1;
     }
     err = anim_sample(&cl, solved ? &m : NULL, face, g, su, &aw->w->opt, path);
+    if (err == 0)
+        err = anim_keys(&cl, solved ? &m : NULL, g, &aw->w->opt, path);
     if (err == 0) {
         anim_clip_name(name, sizeof name, path);
         locale_t c = newlocale(LC_NUMERIC_MASK, "C", (locale_t)0);
@@ -687,6 +760,8 @@ int rf_anim_writer_open(rf_writer *w)
     for (size_t i = 0; i < 2; i++)
         if (names[i] && (strlen(names[i]) >= ANIM_PATH_MAX || strchr(names[i], '\n')))
             return rf_error_set(RF_EINVAL, w->path, 0, 0, "bad transform path '%.40s'", names[i]);
+    if (opt->keys && (err = rf_keys_options_parse(NULL, opt->keys)) < 0)
+        return err;
     if ((err = rf_take_buffer_open(w)) < 0)
         return err;
     w->ops = &anim_writer_ops;

@@ -16,7 +16,11 @@
  *   - in the one animation "Take": a rotation channel for every joint that
  *     is not an End Site and a translation channel for the root, LINEAR,
  *     at the body's real sample times (seconds on the take's clock), or on
- *     a grid when opt->fps is set.
+ *     a grid when opt->fps is set; with opt->keys "all" a key at every
+ *     sample, else (the default) only the keys that keep every joint's FK
+ *     within the bound (keys.h: slerped or lerped-and-normalized, as
+ *     viewers and Blender evaluate them; never across a gap), each
+ *     channel with its own key times (shared where they agree).
  * The face (a take with face channels) goes with the first body: a node
  * "Face" at the scene root with a head mesh skinned to the head bone, one
  * morph target a blend shape (mesh.extras.targetNames, as most importers
@@ -39,6 +43,7 @@
 #include "gltf_build.h"
 #include "io_impl.h"
 #include "reflecta/export.h"
+#include "reflecta/keys.h"
 #include "reflecta/mannequin.h"
 #include "reflecta/solve.h"
 
@@ -101,6 +106,107 @@ static int gltf_times_input(gltf_doc *d, gltf_times *t)
     if (t->input < 0)
         t->input = rf__gltf_accessor_f32(d, t->sec, t->count, "SCALAR", 1, 0, 1);
     return t->input;
+}
+
+/* ---- reduced keys ---- */
+
+/* The input accessors written for reduced curves, by key set, so that
+ * curves with the same keys share one. */
+typedef struct {
+    const rf_keys_curve *keys[RF_MAX_JOINTS + 1];
+    int input[RF_MAX_JOINTS + 1];
+    size_t count;
+} gltf_inputs;
+
+/* The input accessor of curve kc (its keys' times). */
+static int gltf_keys_input(gltf_doc *d, gltf_inputs *in, gltf_times *t, const rf_keys_curve *kc)
+{
+    if (kc->count == t->count)
+        return gltf_times_input(d, t);
+    for (size_t i = 0; i < in->count; i++)
+        if (in->keys[i]->count == kc->count &&
+            memcmp(in->keys[i]->frame, kc->frame, kc->count * sizeof *kc->frame) == 0)
+            return in->input[i];
+    float *sec = malloc(kc->count * sizeof *sec);
+    if (!sec) {
+        d->failed = 1;
+        return -1;
+    }
+    for (size_t i = 0; i < kc->count; i++)
+        sec[i] = t->sec[kc->frame[i]];
+    int acc = rf__gltf_accessor_f32(d, sec, kc->count, "SCALAR", 1, 0, 1);
+    free(sec);
+    if (in->count < sizeof in->keys / sizeof in->keys[0]) {
+        in->keys[in->count] = kc;
+        in->input[in->count++] = acc;
+    }
+    return acc;
+}
+
+/* The output accessor of curve kc: comps values a key from v (frame k at
+ * v[k * comps]). */
+static int gltf_keys_output(gltf_doc *d, const float *v, int comps, const rf_keys_curve *kc)
+{
+    float *out = malloc(kc->count * (size_t)comps * sizeof *out);
+    if (!out) {
+        d->failed = 1;
+        return -1;
+    }
+    for (size_t i = 0; i < kc->count; i++)
+        memcpy(out + i * (size_t)comps, v + kc->frame[i] * (size_t)comps,
+               (size_t)comps * sizeof *out);
+    int acc = rf__gltf_accessor_f32(d, out, kc->count, comps == 3 ? "VEC3" : "VEC4", comps, 0, 0);
+    free(out);
+    return acc;
+}
+
+/* Reduces the body's curves (LINEAR, as glTF and Blender interpolate
+ * them), never across a gap of more than gap_us between m's samples. */
+static int gltf_keys(rf_keys_result *res, const rf_motion *m, const gltf_times *t,
+                     const float *root, const float *rot, int64_t gap_us, const rf_keys_options *ko,
+                     const char *where)
+{
+    const rf_rig *rig = &m->rig;
+    int parent[RF_MAX_JOINTS];
+    rf_vec3 offset[RF_MAX_JOINTS];
+    uint8_t animated[RF_MAX_JOINTS];
+    rf_keys_input in;
+    double *sec = malloc(t->count * sizeof *sec);
+    uint8_t *fixed = calloc(t->count, 1);
+    int err;
+    if (!sec || !fixed) {
+        free(sec);
+        free(fixed);
+        return rf_error_set(RF_ENOMEM, where, 0, 0, "out of memory");
+    }
+    for (size_t k = 0; k < t->count; k++)
+        sec[k] = (double)t->sec[k];
+    for (size_t b = 0; b < rig->count; b++) {
+        parent[b] = rig->bones[b].parent;
+        offset[b] = rig->bones[b].offset;
+        animated[b] = !rig->bones[b].end_site;
+    }
+    rf_keys_gap_frames(fixed, t->t_us, t->count, m->t_us, m->count, gap_us);
+    memset(&in, 0, sizeof in);
+    in.interp = RF_KEYS_LINEAR;
+    in.frames = t->count;
+    in.t = sec;
+    in.bones = rig->count;
+    in.parent = parent;
+    in.offset = offset;
+    in.rot = rot;
+    in.animated = animated;
+    in.root_pos = root;
+    in.fixed = fixed;
+    err = rf_keys_reduce(res, &in, ko);
+    free(sec);
+    free(fixed);
+    if (err < 0) {
+        char msg[512];
+        snprintf(msg, sizeof msg, "%s", rf_error_last()->message);
+        return rf_error_set(err, where, 0, 0, "%s", msg);
+    }
+    return 0;
 }
 
 /* ---- meshes ---- */
@@ -251,7 +357,8 @@ done:
 /* ---- a body ---- */
 
 static int gltf_body(gltf_doc *d, const rf_motion *m, size_t k, const rf_export_face *face,
-                     const rf_export_grid *grid, const char *where)
+                     const rf_export_grid *grid, int64_t gap_us, const rf_keys_options *ko,
+                     const char *where)
 {
     const rf_rig *rig = &m->rig;
     size_t nb = rig->count;
@@ -361,14 +468,23 @@ static int gltf_body(gltf_doc *d, const rf_motion *m, size_t k, const rf_export_
             v[3] = q.w;
         }
     }
-    int input = gltf_times_input(d, &times);
-    rf__gltf_channel(d, first, "translation", input,
-                     rf__gltf_accessor_f32(d, root, times.count, "VEC3", 3, 0, 0));
+    rf_keys_result keys;
+    gltf_inputs inputs;
+    if ((err = gltf_keys(&keys, m, &times, root, rot, gap_us, ko, where)) < 0)
+        goto done;
+    inputs.count = 0;
+    rf__gltf_channel(d, first, "translation", gltf_keys_input(d, &inputs, &times, &keys.pos),
+                     gltf_keys_output(d, root, 3, &keys.pos));
     for (size_t b = 0; b < nb; b++)
         if (!rig->bones[b].end_site)
-            rf__gltf_channel(
-                d, first + (int)b, "rotation", input,
-                rf__gltf_accessor_f32(d, rot + b * times.count * 4, times.count, "VEC4", 4, 0, 0));
+            rf__gltf_channel(d, first + (int)b, "rotation",
+                             gltf_keys_input(d, &inputs, &times, &keys.rot[b]),
+                             gltf_keys_output(d, rot + b * times.count * 4, 4, &keys.rot[b]));
+    rf_keys_result_dispose(&keys);
+    if (d->failed) {
+        err = rf_error_set(RF_ENOMEM, where, 0, 0, "out of memory");
+        goto done;
+    }
     if (face && face->count > 0) {
         int fnode;
         rf_vec3 centre = mo.head_bone >= 0 ? mo.head_centre : rf_vec3_make(0, 0, 0);
@@ -428,9 +544,13 @@ static int gltf_w_finish(void *impl)
     rf_calibration cal;
     rf_export_grid grid;
     rf_export_face face;
+    rf_keys_options ko;
     gltf_doc doc;
     uint64_t ids[GLTF_BODIES];
     int err;
+    rf_keys_options_init(&ko);
+    if (opt->keys && (err = rf_keys_options_parse(&ko, opt->keys)) < 0)
+        return err;
     rf_solve_options_init(&so);
     so.mirror = opt->mirror;
     if (opt->calibration) {
@@ -472,7 +592,7 @@ static int gltf_w_finish(void *impl)
             err = rf_error_set(err, w->path, 0, 0, "%s", msg);
             break;
         }
-        err = gltf_body(&doc, &m, k, k == 0 ? &face : NULL, g, w->path);
+        err = gltf_body(&doc, &m, k, k == 0 ? &face : NULL, g, grid.gap_us, &ko, w->path);
         rf_motion_dispose(&m);
     }
     if (err == 0 && n == 0)
@@ -493,6 +613,8 @@ int rf_gltf_writer_open(rf_writer *w)
     const rf_write_options *opt = &w->opt;
     int err = rf_export_check_options(opt, &w->meta, w->path);
     if (err < 0)
+        return err;
+    if (opt->keys && (err = rf_keys_options_parse(NULL, opt->keys)) < 0)
         return err;
     if ((err = rf_take_buffer_open(w)) < 0)
         return err;

@@ -1,0 +1,126 @@
+/*
+ * keys.h - keyframe reduction for the animation exporters (Unity .anim,
+ * glTF, FBX), with an error bound on the forward kinematics of the whole
+ * rig rather than on each curve.
+ *
+ * The input is a rig motion sampled at frames (times in seconds): one
+ * local rotation curve a bone (unit quaternions, sign-continuous), the
+ * root bone's local translation, and optional scalar curves (blend
+ * shapes). The result keeps, per curve, a subset of the frames as keys,
+ * with the slopes a Hermite evaluator needs, such that evaluating every
+ * curve between its keys the way the target does and posing the rig (FK)
+ * puts every joint, End Sites included, within opt->mm millimetres and
+ * its world rotation within opt->deg degrees of the pose at every input
+ * frame. Scalar curves stay within opt->scalar of their samples.
+ *
+ * How the targets evaluate between keys a and b (dt = t_b - t_a):
+ *   RF_KEYS_HERMITE  each component by the cubic Hermite rule with the
+ *                    keys' slopes (Unity's AnimationCurve with
+ *                    tangentMode 0 and weightedMode 0; glTF CUBICSPLINE
+ *                    with tangents slope * dt), quaternions normalized;
+ *   RF_KEYS_LINEAR   positions and scalars lerped, rotations slerped (the
+ *                    glTF rule) or lerped component-wise and normalized
+ *                    (Blender's quaternion curves): both are checked, so
+ *                    the bound holds for either.
+ * Keys are never removed at frames flagged in in->fixed (the edges of a
+ * dropped-frame gap: rf_keys_gap_frames; foot contacts, once the take
+ * carries them: the writer flags their first and last frames), nor at the
+ * first and last frame; only a curve that holds one value at every frame
+ * is written with its two end keys alone (it is the same curve at every
+ * time). Slopes are fitted to the samples between the keys.
+ */
+#ifndef REFLECTA_KEYS_H
+#define REFLECTA_KEYS_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "reflecta/math.h"
+
+typedef enum { RF_KEYS_HERMITE = 0, RF_KEYS_LINEAR = 1 } rf_keys_interp;
+
+typedef struct {
+    int all;       /* 1: keep every key (--keys all) */
+    double deg;    /* FK rotation bound, degrees (default 0.5) */
+    double mm;     /* FK position bound, millimetres (default 1) */
+    double scalar; /* scalar-curve bound, in the curves' own units (default 0.5: 0..100 weights) */
+} rf_keys_options;
+
+/* Defaults: reduce at 0.5 degrees and 1 mm, scalar curves at 0.5. */
+void rf_keys_options_init(rf_keys_options *opt);
+/*
+ * Parses the --keys option: "all", "reduce", "reduce:DEG" or
+ * "reduce:DEG,MM" (DEG 0.001..45, MM 0.001..1000). Returns 0, or RF_EINVAL
+ * with rf_error_last() naming the bad part; *opt is untouched on error.
+ */
+int rf_keys_options_parse(rf_keys_options *opt, const char *spec);
+
+typedef struct {
+    rf_keys_interp interp;
+    size_t frames;         /* >= 1 */
+    const double *t;       /* frames times, seconds, strictly increasing */
+    size_t bones;          /* rig bones, parents first (End Sites included) */
+    const int *parent;     /* bones entries: -1 for the root, else < own index */
+    const rf_vec3 *offset; /* bones rest translations from the parent, metres */
+    /* bones * frames * 4 local rotations (x, y, z, w), bone-major: bone b
+     * frame k at rot[(b * frames + k) * 4]. */
+    const float *rot;
+    /* bones flags, 1: the bone's rotation is a curve to reduce; others are
+     * posed from rot as they are (End Sites, bones the output leaves out).
+     * NULL: every bone. */
+    const uint8_t *animated;
+    const float *root_pos; /* frames * 3: bone 0's translation (offset included); NULL: none */
+    size_t scalars;        /* scalar curves */
+    const float *scalar;   /* scalars * frames, curve-major */
+    const uint8_t *fixed;  /* frames flags, 1: a key on every curve here; NULL: none */
+} rf_keys_input;
+
+/* One reduced curve: count keys at frames frame[] (increasing), and for
+ * RF_KEYS_HERMITE the slope of each component at each key (per second,
+ * comps values a key; in and out slopes are the same). */
+typedef struct {
+    size_t count;
+    int comps;
+    uint32_t *frame;
+    float *slope;
+} rf_keys_curve;
+
+typedef struct {
+    rf_keys_curve *rot;    /* in->bones curves (count 0 for bones not animated) */
+    rf_keys_curve pos;     /* the root translation (count 0 without root_pos) */
+    rf_keys_curve *scalar; /* in->scalars curves */
+    size_t keys;           /* keys kept over every curve */
+    size_t keys_all;       /* keys with every frame kept */
+    double worst_mm;       /* largest FK position error at any frame, mm */
+    double worst_deg;      /* largest FK rotation error, degrees */
+    double worst_scalar;   /* largest scalar error */
+    int passes;            /* FK checks run (keys added back after each but the last) */
+} rf_keys_result;
+
+/*
+ * Reduces in's curves under opt (NULL: defaults; opt->all keeps every
+ * frame). Returns 0, or RF_EINVAL (bad input) / RF_ENOMEM. Free with
+ * rf_keys_result_dispose.
+ */
+int rf_keys_reduce(rf_keys_result *out, const rf_keys_input *in, const rf_keys_options *opt);
+void rf_keys_result_dispose(rf_keys_result *res);
+
+/*
+ * The slope at frame k of a sampled curve (component v[i * stride], times
+ * t): the central difference (v[k+1] - v[k-1]) / (t[k+1] - t[k-1]), one
+ * sided at the ends, 0 for a single frame. What rf_keys_reduce gives its
+ * keys, and what a writer of every frame (--keys all) should write.
+ */
+float rf_keys_slope(const float *v, size_t stride, const double *t, size_t n, size_t k);
+
+/*
+ * Flags in fixed[frames] the frames at times t (microseconds, increasing)
+ * at the edges of a dropped-frame gap: where the samples sample_t (count
+ * times, increasing) around a run of frames are more than gap_us apart,
+ * the frame just before the run and the frame just after it, so that no
+ * key span reaches across the gap. Flags are OR-ed in (1).
+ */
+void rf_keys_gap_frames(uint8_t *fixed, const int64_t *t, size_t frames, const int64_t *sample_t,
+                        size_t count, int64_t gap_us);
+
+#endif
