@@ -17,6 +17,9 @@ frame by frame, and the shape-key values of the face:
   and every key's value. Blender 3.4's importer uses numpy.bool, gone from
   numpy 1.24: it is set back to bool first (REFERENCE 4).
 
+Beside each PREFIX.bodyN.bl, PREFIX.bodyN.blq gets every pose bone's world
+rotation (x y z w, Blender's axes) at the same frames.
+
 With plain python3, our own reading of the same file:
 
     python3 blender_gltf_fk.py fk GLTF PREFIX.bodyN.bl OUT FPS
@@ -27,6 +30,12 @@ With plain python3, our own reading of the same file:
     python3 blender_gltf_fk.py shapes GLTF PREFIX.shapes FPS TOL
         Blender's shape keys are the file's targetNames, and their values
         at each dumped frame match the file's weights within TOL.
+
+    python3 blender_gltf_fk.py keys ALL.bodyN.bl REDUCED.bodyN.bl MM DEG
+        Blender's FK of a file with reduced keys against the same take's
+        file of every key (--keys all): every bone's head within MM
+        millimetres and its world rotation within DEG degrees at every
+        dumped frame.
 
 The joints are compared with the input capture by blender_fk.py check.
 """
@@ -89,6 +98,7 @@ def blender_dump(list_path):
         lo = max(0, min(math.ceil(r[0] - 1e-3) for r in ranges)) if ranges else 0
         hi = max(math.floor(r[1] + 1e-3) for r in ranges) if ranges else 0
         rows = {ob.name: [] for ob in arms}
+        qrows = {ob.name: [] for ob in arms}
         shape_rows = []
         for k in range(lo, hi + 1):
             scene.frame_set(k)
@@ -99,11 +109,19 @@ def blender_dump(list_path):
                     p = mw @ pb.head
                     pts.append((p.x, p.z, -p.y))  # Blender Z-up back to glTF's Y-up
                 rows[ob.name].append((k, pts))
+                qs = []
+                for pb in ob.pose.bones:
+                    q = (mw @ pb.matrix).to_quaternion()
+                    qs.append((q.x, q.y, q.z, q.w))  # Blender's frame: angles compare alike
+                qrows[ob.name].append((k, qs))
             if shapes is not None:
                 shape_rows.append((k, [kb.value for kb in shapes.key_blocks[1:]]))
         for ob in arms:
             write_dump("%s.%s.bl" % (prefix, ob.name.lower()), [pb.name for pb in ob.pose.bones],
                        rows[ob.name])
+            with open("%s.%s.blq" % (prefix, ob.name.lower()), "w") as f:
+                for k, qs in qrows[ob.name]:
+                    f.write(str(k) + " " + " ".join("%.9f %.9f %.9f %.9f" % q for q in qs) + "\n")
         if shapes is not None:
             with open(prefix + ".shapes", "w") as f:
                 f.write(" ".join(kb.name for kb in shapes.key_blocks[1:]) + "\n")
@@ -259,13 +277,50 @@ def shapes(args):
     return 0 if ok else 1
 
 
+def keys(args):
+    """Blender's FK of a reduced file against the file of every key."""
+    all_bl, red_bl, mm, deg = args[0], args[1], float(args[2]), float(args[3])
+    na, ra = read_dump(all_bl)
+    nr, rr = read_dump(red_bl)
+    if na != nr or sorted(ra) != sorted(rr):
+        print("FAIL: %s and %s pose different bones or frames" % (all_bl, red_bl))
+        return 1
+
+    def quats(path):
+        rows = {}
+        for line in open(path):
+            v = line.split()
+            if v:
+                c = [float(x) for x in v[1:]]
+                rows[int(v[0])] = [tuple(c[4 * i:4 * i + 4]) for i in range(len(c) // 4)]
+        return rows
+    qa, qr = quats(all_bl + "q"), quats(red_bl + "q")
+    worst_p = worst_q = 0.0
+    where = None
+    for k in ra:
+        for j, (a, b) in enumerate(zip(ra[k], rr[k])):
+            d = math.sqrt(sum((x - y) ** 2 for x, y in zip(a, b))) * 1e3
+            if d > worst_p:
+                worst_p, where = d, (k, na[j])
+        for a, b in zip(qa[k], qr[k]):
+            dot = abs(sum(x * y for x, y in zip(a, b))) / math.sqrt(
+                sum(x * x for x in a) * sum(y * y for y in b))
+            worst_q = max(worst_q, math.degrees(2 * math.acos(min(1.0, dot))))
+    ok = worst_p <= mm and worst_q <= deg and len(ra) > 10
+    print("%s %-28s Blender's FK vs --keys all, %d frames x %d bones: %.3f mm (frame %s, %s), "
+          "%.3f degrees; bound %g mm, %g degrees" %
+          ("ok  " if ok else "FAIL", red_bl.split("/")[-1], len(ra), len(na), worst_p,
+           where[0] if where else "-", where[1] if where else "-", worst_q, mm, deg))
+    return 0 if ok else 1
+
+
 def main(argv):
     argv = argv[argv.index("--") + 1:] if "--" in argv else argv[1:]
     cmd, args = argv[0], argv[1:]
     if cmd == "dump":
         blender_dump(args[0])
         return 0
-    return {"fk": gltf_fk, "shapes": shapes}[cmd](args)
+    return {"fk": gltf_fk, "shapes": shapes, "keys": keys}[cmd](args)
 
 
 if __name__ == "__main__":

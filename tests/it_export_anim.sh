@@ -7,12 +7,13 @@
 # the capture with a synthetic Kinect face (ARKit and Mixamo names, another
 # face path), the reflecta-2015 style (with the face, and another avatar
 # root, at the style's 25 fps), the user's own transform paths (--paths)
-# and a legacy clip. Each is
+# and a legacy clip (--keys all), then the keyframe reduction of Ges01 at
+# 30 fps (below). Each is
 # parsed with PyYAML, Unity's !u! tags accepted, and compared with the real
 # clips in $RF_SHARED_DATA/unity_anim by tests/unity_anim_check.py: the same
-# key sets, one key a frame on every curve (the frames of the clip's grid:
-# the take's span at its rate; for the gap-free NTU take the take's own
-# frame count), unit and sign-continuous quaternions, binding hashes,
+# key sets, keys on the clip's grid (the take's span at its rate; for the
+# gap-free NTU take the take's own frame count), every frame with --keys
+# all, unit and sign-continuous quaternions, binding hashes,
 # blend-shape weights 0..100. Exit 77 (skip) without PyYAML or the real
 # clips.
 set -u
@@ -106,7 +107,57 @@ if [ -f "$TMP/paths.anim" ]; then
         fail=1
     fi
 fi
-clip legacy "$GES" "$(grid "$ges_us" 5)" 5 "--legacy" --fps 5 --legacy-clip
+clip legacy "$GES" "$(grid "$ges_us" 5)" 5 "--legacy --all-keys" --fps 5 --legacy-clip --keys all
+
+# Keyframe reduction (issue 17): Ges01 at its own 30 fps, with every key
+# and with the default reduction. The reduced clip is at least 10x
+# smaller, parses as the real clips do, and its FK, evaluated with
+# Unity's Hermite rule by tests/anim_keys_fk.py (numpy, our own reading of
+# the YAML), is within 1 mm and 0.5 degrees of the full clip's at every
+# frame, from the vector curves and from the editor curves; keys stay at
+# the edges of the take's two dropped-frame gaps.
+PYN=python3
+python3 -c "import numpy, yaml" 2>/dev/null || PYN=/usr/bin/python3
+if ! "$PYN" -c "import numpy, yaml" 2>/dev/null; then
+    echo "note: no python3 with numpy and PyYAML; the reduced clip's FK not checked"
+elif "$BIN" convert -q "$GES" "$TMP/ges01.all.anim" --keys all &&
+    "$BIN" convert -q "$GES" "$TMP/ges01.reduced.anim" &&
+    "$BIN" convert -q "$GES" "$TMP/ges01.rig.bvh" --rig mecanim --units m; then
+    all_bytes=$(stat -c %s "$TMP/ges01.all.anim")
+    red_bytes=$(stat -c %s "$TMP/ges01.reduced.anim")
+    echo "ges01 at 30 fps: --keys all $all_bytes bytes, reduced $red_bytes bytes" \
+        "($(awk -v a="$all_bytes" -v b="$red_bytes" 'BEGIN {printf "%.1f", a / b}') x smaller)"
+    if [ $((red_bytes * 10)) -gt "$all_bytes" ]; then
+        echo "FAIL: the reduced clip is not 10x smaller"
+        fail=1
+    fi
+    python3 "$CHECK" "$REAL" "$TMP/ges01.reduced.anim" "$(grid "$ges_us" 30)" 30 --positions 1 ||
+        fail=1
+    gaps=$("$BIN" info --json "$GES" | python3 -c "import json, sys
+print(','.join('%.6f:%.6f' % (g['at_s'], g['gap_ms'] / 1e3) for g in json.load(sys.stdin)['gaps']))")
+    "$PYN" "$SRC/tests/anim_keys_fk.py" "$TMP/ges01.all.anim" "$TMP/ges01.reduced.anim" \
+        "$TMP/ges01.rig.bvh" 30 1 0.5 --gaps "$gaps" || fail=1
+    # A tighter bound holds too, and keeps more keys.
+    if "$BIN" convert -q "$GES" "$TMP/ges01.tight.anim" --keys reduce:0.2,0.3; then
+        "$PYN" "$SRC/tests/anim_keys_fk.py" "$TMP/ges01.all.anim" "$TMP/ges01.tight.anim" \
+            "$TMP/ges01.rig.bvh" 30 0.3 0.2 --gaps "$gaps" || fail=1
+        if [ "$(stat -c %s "$TMP/ges01.tight.anim")" -le "$red_bytes" ]; then
+            echo "FAIL: reduce:0.2,0.3 is not larger than the default reduction"
+            fail=1
+        fi
+    else
+        echo "FAIL: reflecta convert --keys reduce:0.2,0.3"
+        fail=1
+    fi
+else
+    echo "FAIL: reflecta convert of Ges01 at 30 fps (--keys all, reduced, the rig's BVH)"
+    fail=1
+fi
+if "$BIN" convert -q "$GES" "$TMP/bad.anim" --keys reduce:0 2>"$TMP/bad.err" ||
+    ! grep -q "DEG" "$TMP/bad.err" || [ -e "$TMP/bad.anim" ]; then
+    echo "FAIL: --keys reduce:0 was not refused with a message naming DEG"
+    fail=1
+fi
 
 # Two bodies: OUT is body 1, a clip a body beside it.
 two="$DATA/two_bodies.skeleton"

@@ -34,6 +34,7 @@ rm -rf "$TMP"
 mkdir -p "$TMP"
 fail=0
 skipped=0
+skipped_blender=0
 start=$(date +%s)
 
 # ---- the files ----
@@ -71,6 +72,9 @@ export_one two_bodies "$DATA/two_bodies.skeleton" "$DATA/two_bodies.skeleton" nt
 export_one face.arkit "$TMP/face.mocap" "$GES" csv 1 mecanim 30
 export_one face.mixamo "$TMP/face.mocap" "$GES" csv 1 mecanim 30 --face mixamo
 export_one face_only "$TMP/face_only.mocap" - none 0 - 30
+# Keyframe reduction: the same take with every key (the default reduces).
+export_one ges01.all "$GES" "$GES" csv 1 mecanim 30 --keys all
+export_one ges01.all24 "$GES" "$GES" csv 1 mecanim 24 --fps 24 --keys all
 
 # ---- the Khronos validator ----
 # shellcheck source=node_lib.sh
@@ -122,6 +126,7 @@ fi
 if ! command -v blender >/dev/null 2>&1; then
     echo "note: blender not installed; import and FK not checked"
     skipped=1
+    skipped_blender=1
 else
     : >"$TMP/jobs.txt"
     while read -r out in fmt bodies rig fps; do
@@ -159,6 +164,24 @@ else
             ;;
         esac
     done <"$TMP/checks.txt"
+fi
+
+# ---- keyframe reduction: Blender's FK of the reduced files vs every key ----
+if [ "$skipped_blender" = 0 ]; then
+    for pair in "ges01.mecanim ges01.all" "ges01.fps24 ges01.all24"; do
+        set -- $pair
+        if [ -s "$TMP/$1.body1.bl" ] && [ -s "$TMP/$2.body1.bl" ]; then
+            python3 "$PY" keys "$TMP/$2.body1.bl" "$TMP/$1.body1.bl" 1 0.5 || fail=1
+        else
+            echo "FAIL: no Blender dump of $1 and $2"
+            fail=1
+        fi
+    done
+    # fewer keys: the reduced file's animation samplers are smaller
+    red=$(stat -c %s "$TMP/ges01.mecanim.glb")
+    all=$(stat -c %s "$TMP/ges01.all.glb")
+    echo "ges01.glb: --keys all $all bytes, reduced $red bytes"
+    [ "$red" -lt "$all" ] || { echo "FAIL: the reduced glTF is not smaller"; fail=1; }
 fi
 
 # ---- assimp ----

@@ -12,7 +12,9 @@ reads the tagged node as a plain mapping). Checks:
     curves as the real m_PositionCurves/m_EulerCurves/m_ScaleCurves, float
     curves as the real m_FloatCurves/m_EditorCurves), every curve and
     every keyframe have exactly the keys the real clips have;
-  - every curve has FRAMES keys at times k / FPS, and m_SampleRate is FPS;
+  - every key lies on the grid k / FPS (k < FRAMES, increasing), the first
+    and last frame are keys, and m_SampleRate is FPS; with --all-keys every
+    curve has FRAMES keys (one a frame);
   - quaternion keys (m_RotationCurves, or the reflecta-2015 style's four
     localRotation curves) are unit and sign-continuous (no key's dot
     product with the previous one is negative);
@@ -20,7 +22,7 @@ reads the tagged node as a plain mapping). Checks:
     shape's name), one per curve (none for a legacy clip);
   - blend-shape weights lie in 0..100.
 
-Options: --style reflecta-2015, --avatar-root NAME, --face-path PATH,
+Options: --all-keys (a clip written with --keys all), --style reflecta-2015, --avatar-root NAME, --face-path PATH,
 --faces N (face curves expected), --legacy, --paths-prefix P (every
 transform path starts with P), --positions N (position curves expected).
 Exit 1 on the first failed group of checks, with what differs.
@@ -110,10 +112,14 @@ def main(argv):
     opts = {"--style": None, "--avatar-root": "AvatarFemale", "--face-path": "Body",
             "--faces": None, "--paths-prefix": None, "--positions": None}
     legacy = False
+    all_keys = False
     i = 5
     while i < len(argv):
         if argv[i] == "--legacy":
             legacy = True
+            i += 1
+        elif argv[i] == "--all-keys":
+            all_keys = True
             i += 1
         else:
             opts[argv[i]] = argv[i + 1]
@@ -160,13 +166,24 @@ def main(argv):
     check(clip["m_Legacy"] == (1 if legacy else 0), "m_Legacy %s" % clip["m_Legacy"])
     stop = float(clip["m_AnimationClipSettings"]["m_StopTime"])
     check(abs(stop - (frames - 1) / fps) < 1e-4, "m_StopTime %g for %d frames" % (stop, frames))
-    wrong = [len(e["curve"]["m_Curve"]) for _, e in entries if len(e["curve"]["m_Curve"]) != frames]
-    check(not wrong, "curves with %s keys, expected %d" % (sorted(set(wrong)), frames))
-    bad_time = 0
+    if all_keys:
+        wrong = [len(e["curve"]["m_Curve"]) for _, e in entries
+                 if len(e["curve"]["m_Curve"]) != frames]
+        check(not wrong, "curves with %s keys, expected %d" % (sorted(set(wrong)), frames))
+    # Every key on the grid, strictly increasing, the first and last frame
+    # always keyed (every frame with --all-keys).
+    bad_time = bad_ends = 0
     for _, e in entries:
-        for k, key in enumerate(e["curve"]["m_Curve"]):
-            bad_time += abs(float(key["time"]) - k / fps) > 1e-5
-    check(bad_time == 0, "%d keys off the k / fps grid" % bad_time)
+        ks = e["curve"]["m_Curve"]
+        prev = -1
+        for key in ks:
+            k = round(float(key["time"]) * fps)
+            bad_time += abs(float(key["time"]) - k / fps) > 1e-5 or k <= prev or k >= frames
+            prev = k
+        bad_ends += not ks or round(float(ks[0]["time"]) * fps) != 0 or \
+            round(float(ks[-1]["time"]) * fps) != frames - 1
+    check(bad_ends == 0, "%d curves without keys at the first and the last frame" % bad_ends)
+    check(bad_time == 0, "%d keys off the k / fps grid or out of order" % bad_time)
 
     # Quaternions: unit and sign-continuous.
     quats = []
@@ -246,7 +263,7 @@ def main(argv):
         len(clip["m_FloatCurves"] or [])
     check(len(clip["m_EditorCurves"] or []) == comps, "%d editor curves, expected %d" %
           (len(clip["m_EditorCurves"] or []), comps))
-    print("%s %-34s %d curves x %d keys at %g fps, %d rotation paths, %d face curves, "
+    print("%s %-34s %d curves, keys on a %d-frame grid at %g fps, %d rotation paths, %d face curves, "
           "|q|-1 <= %.1g, %d sign flips (%d real clips compared)" %
           ("ok  " if not FAILS else "FAIL", os.path.basename(ours), len(entries), frames, fps,
            len(quats), len(faces), worst_len, flips, clips))

@@ -76,6 +76,21 @@ RF_EXTERN rf_format rf_reader_format(const rf_reader *reader);
  * inside a frame) ends the stream with 0 and sets stats.torn_tail.
  */
 RF_EXTERN int rf_reader_next(rf_reader *reader, rf_frame *frame);
+/* What a caller reads of each joint (rf_reader_want). */
+enum {
+    RF_READ_POSITIONS = 1u << 0, /* rf_joint.pos */
+    RF_READ_ROTATIONS = 1u << 1, /* rf_joint.rot */
+    RF_READ_ALL = RF_READ_POSITIONS | RF_READ_ROTATIONS
+};
+/*
+ * Tells reader which joint values the caller will read (RF_READ_*; the
+ * default is RF_READ_ALL). Readers that compute them (BVH: forward
+ * kinematics) skip what is not asked for: the values not asked for are
+ * then zero (positions) or the identity (rotations), while times, bodies,
+ * joint states and flags stay as they are. Call before the first
+ * rf_reader_next.
+ */
+RF_EXTERN void rf_reader_want(rf_reader *reader, unsigned fields);
 RF_EXTERN void rf_reader_stats_get(const rf_reader *reader, rf_reader_stats *out);
 RF_EXTERN void rf_reader_free(rf_reader *reader);
 

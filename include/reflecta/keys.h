@@ -35,7 +35,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "reflecta/common.h"
 #include "reflecta/math.h"
+
+RF_BEGIN_DECL
 
 typedef enum { RF_KEYS_HERMITE = 0, RF_KEYS_LINEAR = 1 } rf_keys_interp;
 
@@ -47,13 +50,13 @@ typedef struct {
 } rf_keys_options;
 
 /* Defaults: reduce at 0.5 degrees and 1 mm, scalar curves at 0.5. */
-void rf_keys_options_init(rf_keys_options *opt);
+RF_EXTERN void rf_keys_options_init(rf_keys_options *opt);
 /*
  * Parses the --keys option: "all", "reduce", "reduce:DEG" or
  * "reduce:DEG,MM" (DEG 0.001..45, MM 0.001..1000). Returns 0, or RF_EINVAL
  * with rf_error_last() naming the bad part; *opt is untouched on error.
  */
-int rf_keys_options_parse(rf_keys_options *opt, const char *spec);
+RF_EXTERN int rf_keys_options_parse(rf_keys_options *opt, const char *spec);
 
 typedef struct {
     rf_keys_interp interp;
@@ -102,8 +105,9 @@ typedef struct {
  * frame). Returns 0, or RF_EINVAL (bad input) / RF_ENOMEM. Free with
  * rf_keys_result_dispose.
  */
-int rf_keys_reduce(rf_keys_result *out, const rf_keys_input *in, const rf_keys_options *opt);
-void rf_keys_result_dispose(rf_keys_result *res);
+RF_EXTERN int rf_keys_reduce(rf_keys_result *out, const rf_keys_input *in,
+                             const rf_keys_options *opt);
+RF_EXTERN void rf_keys_result_dispose(rf_keys_result *res);
 
 /*
  * The slope at frame k of a sampled curve (component v[i * stride], times
@@ -111,7 +115,7 @@ void rf_keys_result_dispose(rf_keys_result *res);
  * sided at the ends, 0 for a single frame. What rf_keys_reduce gives its
  * keys, and what a writer of every frame (--keys all) should write.
  */
-float rf_keys_slope(const float *v, size_t stride, const double *t, size_t n, size_t k);
+RF_EXTERN float rf_keys_slope(const float *v, size_t stride, const double *t, size_t n, size_t k);
 
 /*
  * Flags in fixed[frames] the frames at times t (microseconds, increasing)
@@ -120,7 +124,9 @@ float rf_keys_slope(const float *v, size_t stride, const double *t, size_t n, si
  * the frame just before the run and the frame just after it, so that no
  * key span reaches across the gap. Flags are OR-ed in (1).
  */
-void rf_keys_gap_frames(uint8_t *fixed, const int64_t *t, size_t frames, const int64_t *sample_t,
-                        size_t count, int64_t gap_us);
+RF_EXTERN void rf_keys_gap_frames(uint8_t *fixed, const int64_t *t, size_t frames,
+                                  const int64_t *sample_t, size_t count, int64_t gap_us);
+
+RF_END_DECL
 
 #endif

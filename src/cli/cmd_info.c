@@ -182,6 +182,9 @@ int cmd_info(int argc, char **argv)
         rf_reader_free(r);
         return cli_fail_last();
     }
+    /* The statistics read no joint values; the jitter reads positions. A
+     * BVH is then read without forward kinematics. */
+    rf_reader_want(r, jm ? RF_READ_POSITIONS : 0);
     rf_stats_init(&st, meta);
     while ((err = rf_reader_next(r, &frame)) > 0) {
         rf_stats_add(&st, &frame);

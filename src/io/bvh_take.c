@@ -1,7 +1,8 @@
 /*
  * bvh_take.c - a raw BVH document as motion: forward kinematics, the unit
  * guess, and the take reader behind rf_reader (every joint's world
- * position and rotation per frame, in metres).
+ * position and rotation per frame, in metres; none of them, only times and
+ * joint states, when the caller wants no joint values: rf_reader_want).
  */
 #include <math.h>
 #include <stdint.h>
@@ -151,13 +152,124 @@ double rf_bvh_unit_scale(const rf_bvh *bvh)
 /* Take reader                                                         */
 /* ================================================================== */
 
+/* A joint's channels, resolved once: rotation axes and position axes with
+ * their columns in a motion row. */
+typedef struct {
+    int nrot, npos;
+    uint8_t rot_axis[6], pos_axis[6];
+    uint32_t rot_col[6], pos_col[6];
+} bvh_plan;
+
 typedef struct {
     rf_bvh doc;
-    float scale; /* metres per file unit */
-    size_t next; /* next frame */
+    float scale;   /* metres per file unit */
+    size_t next;   /* next frame */
+    unsigned want; /* RF_READ_* */
     rf_vec3 *pos;
     rf_quat *rot;
+    bvh_plan *plan;  /* joint_count */
+    float *last;     /* channel_count: the angle whose sine and cosine are cached */
+    double (*sc)[2]; /* channel_count: sin and cos of half of it */
 } bvh_reader;
+
+/* Resolves every joint's channels (bvh_row's checks, once). */
+static void bvh_plan_make(bvh_reader *br)
+{
+    const rf_bvh *d = &br->doc;
+    for (size_t j = 0; j < d->joint_count; j++) {
+        const rf_bvh_joint *jt = &d->joints[j];
+        bvh_plan *p = &br->plan[j];
+        p->nrot = p->npos = 0;
+        if (!bvh_row(d, 0, jt))
+            continue;
+        for (int c = 0; c < jt->channel_count; c++) {
+            int ch = (int)jt->channels[c];
+            uint32_t col = (uint32_t)(jt->first_channel + (size_t)c);
+            if (ch >= RF_BVH_XROT && ch <= RF_BVH_ZROT) {
+                p->rot_axis[p->nrot] = (uint8_t)(ch - RF_BVH_XROT);
+                p->rot_col[p->nrot++] = col;
+            } else if (ch >= RF_BVH_XPOS && ch <= RF_BVH_ZPOS) {
+                p->pos_axis[p->npos] = (uint8_t)(ch - RF_BVH_XPOS);
+                p->pos_col[p->npos++] = col;
+            }
+        }
+    }
+    for (size_t c = 0; c < d->channel_count; c++) {
+        br->last[c] = 0.0f;
+        br->sc[c][0] = 0.0;
+        br->sc[c][1] = 1.0;
+    }
+}
+
+/* rf_bvh_fk of frame f with the plan: the same products in the same
+ * order (so the same values), the axis quaternions' zero terms left out,
+ * and the sine and cosine of a channel computed only when its angle
+ * differs from the one before. */
+static void bvh_reader_fk(bvh_reader *br, size_t f)
+{
+    const rf_bvh *d = &br->doc;
+    const float *row = d->motion + f * d->channel_count;
+    for (size_t j = 0; j < d->joint_count; j++) {
+        const bvh_plan *p = &br->plan[j];
+        double x = 0, y = 0, z = 0, w = 1;
+        for (int c = 0; c < p->nrot; c++) {
+            uint32_t col = p->rot_col[c];
+            float v = row[col];
+            if (v != br->last[col]) {
+                double h = (double)v * (RF_PI / 360.0);
+                br->sc[col][0] = sin(h);
+                br->sc[col][1] = cos(h);
+                br->last[col] = v;
+            }
+            double sn = br->sc[col][0], cw = br->sc[col][1], nx, ny, nz, nw;
+            switch (p->rot_axis[c]) {
+            case 0:
+                nx = w * sn + x * cw;
+                ny = y * cw + z * sn;
+                nz = -y * sn + z * cw;
+                nw = w * cw - x * sn;
+                break;
+            case 1:
+                nx = x * cw - z * sn;
+                ny = w * sn + y * cw;
+                nz = x * sn + z * cw;
+                nw = w * cw - y * sn;
+                break;
+            default:
+                nx = x * cw + y * sn;
+                ny = -x * sn + y * cw;
+                nz = w * sn + z * cw;
+                nw = w * cw - z * sn;
+                break;
+            }
+            x = nx, y = ny, z = nz, w = nw;
+        }
+        rf_quat r = rf_quat_make((float)x, (float)y, (float)z, (float)w);
+        rf_vec3 t = d->joints[j].offset;
+        for (int c = 0; c < p->npos; c++) {
+            float v = row[p->pos_col[c]];
+            if (p->pos_axis[c] == 0)
+                t.x += v;
+            else if (p->pos_axis[c] == 1)
+                t.y += v;
+            else
+                t.z += v;
+        }
+        int par = d->joints[j].parent;
+        if (par < 0 || (size_t)par >= j) {
+            br->rot[j] = r;
+            br->pos[j] = t;
+        } else {
+            br->rot[j] = rf_quat_mul(br->rot[par], r);
+            br->pos[j] = rf_vec3_add(br->pos[par], rf_quat_rotate(br->rot[par], t));
+        }
+    }
+}
+
+static void bvh_reader_want(void *impl, unsigned fields)
+{
+    ((bvh_reader *)impl)->want = fields;
+}
 
 static int bvh_reader_next(void *impl, rf_frame *frame, rf_reader_stats *stats)
 {
@@ -166,7 +278,9 @@ static int bvh_reader_next(void *impl, rf_frame *frame, rf_reader_stats *stats)
     if (br->next >= br->doc.frame_count)
         return 0;
     size_t f = br->next++;
-    rf_bvh_fk(&br->doc, f, br->pos, br->rot);
+    int posed = (br->want & RF_READ_ALL) != 0;
+    if (posed)
+        bvh_reader_fk(br, f);
     frame->t_us = (int64_t)llround((double)f * br->doc.frame_time * 1e6);
     frame->flags |= RF_FRAME_BODY;
     rf_body *b = rf_frame_add_body(frame, 1);
@@ -175,8 +289,10 @@ static int bvh_reader_next(void *impl, rf_frame *frame, rf_reader_stats *stats)
     size_t n =
         br->doc.joint_count < frame->joint_count_ ? br->doc.joint_count : frame->joint_count_;
     for (size_t j = 0; j < n; j++) {
-        b->joints[j].pos = rf_vec3_scale(br->pos[j], br->scale);
-        b->joints[j].rot = br->rot[j];
+        if (posed) {
+            b->joints[j].pos = rf_vec3_scale(br->pos[j], br->scale);
+            b->joints[j].rot = br->rot[j];
+        }
         b->joints[j].state = RF_TRACK_TRACKED;
         b->joints[j].flags = RF_JOINT_HAS_ROT;
     }
@@ -191,10 +307,13 @@ static void bvh_reader_free(void *impl)
     rf_bvh_dispose(&br->doc);
     free(br->pos);
     free(br->rot);
+    free(br->plan);
+    free(br->last);
+    free(br->sc);
     free(br);
 }
 
-static const rf_reader_ops bvh_reader_ops = {bvh_reader_next, bvh_reader_free};
+static const rf_reader_ops bvh_reader_ops = {bvh_reader_next, bvh_reader_free, bvh_reader_want};
 
 /*
  * The whole file is parsed at open, so a lying `Frames:` count or a bad row
@@ -229,12 +348,17 @@ int rf_bvh_reader_open(rf_reader *r, FILE *fp, const char *path)
                            d->frame_time);
         goto done;
     }
+    br->want = RF_READ_ALL;
     br->pos = malloc(d->joint_count * sizeof *br->pos);
     br->rot = malloc(d->joint_count * sizeof *br->rot);
-    if (!br->pos || !br->rot) {
+    br->plan = malloc((d->joint_count ? d->joint_count : 1) * sizeof *br->plan);
+    br->last = malloc((d->channel_count ? d->channel_count : 1) * sizeof *br->last);
+    br->sc = malloc((d->channel_count ? d->channel_count : 1) * sizeof *br->sc);
+    if (!br->pos || !br->rot || !br->plan || !br->last || !br->sc) {
         err = rf_error_set(RF_ENOMEM, path, 0, 0, "out of memory");
         goto done;
     }
+    bvh_plan_make(br);
     float height = rf_bvh_rest_height(d);
     br->scale = (float)bvh_unit_rule(height, &unit_name);
 

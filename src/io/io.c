@@ -147,6 +147,12 @@ int rf_reader_next(rf_reader *reader, rf_frame *frame)
     return rc;
 }
 
+void rf_reader_want(rf_reader *reader, unsigned fields)
+{
+    if (reader->ops->want)
+        reader->ops->want(reader->impl, fields & RF_READ_ALL);
+}
+
 void rf_reader_stats_get(const rf_reader *reader, rf_reader_stats *out)
 {
     *out = reader->stats;

@@ -15,6 +15,8 @@ typedef struct {
     /* 1 frame read, 0 end, <0 error. */
     int (*next)(void *impl, rf_frame *frame, rf_reader_stats *stats);
     void (*free)(void *impl);
+    /* Optional: the joint values the caller reads (RF_READ_*). */
+    void (*want)(void *impl, unsigned fields);
 } rf_reader_ops;
 
 struct rf_reader {

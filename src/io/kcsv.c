@@ -255,7 +255,7 @@ static void kcsv_reader_free(void *impl)
     free(r);
 }
 
-static const rf_reader_ops kcsv_reader_ops = {kcsv_next, kcsv_reader_free};
+static const rf_reader_ops kcsv_reader_ops = {kcsv_next, kcsv_reader_free, NULL};
 
 int rf_kcsv_reader_open(rf_reader *r, FILE *fp, const char *path)
 {

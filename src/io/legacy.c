@@ -241,7 +241,7 @@ static int legacy_reader_next(void *impl, rf_frame *frame, rf_reader_stats *stat
     return 0;
 }
 
-static const rf_reader_ops legacy_reader_ops = {legacy_reader_next, legacy_reader_free};
+static const rf_reader_ops legacy_reader_ops = {legacy_reader_next, legacy_reader_free, NULL};
 
 int rf_legacy_reader_open(rf_reader *r, FILE *fp, const char *path)
 {

@@ -418,7 +418,7 @@ static void llf_free(void *impl)
     free(r);
 }
 
-static const rf_reader_ops llf_ops = {llf_next, llf_free};
+static const rf_reader_ops llf_ops = {llf_next, llf_free, NULL};
 
 /* The first pass: every row's timecode, for the rate and the origin. */
 static int llf_scan(llf_reader *r, rf_timecode *first, uint64_t *rows)

@@ -842,7 +842,7 @@ static int mocap_reader_next(void *impl, rf_frame *frame, rf_reader_stats *stats
     return mr->err;
 }
 
-static const rf_reader_ops mocap_reader_ops = {mocap_reader_next, mocap_reader_free};
+static const rf_reader_ops mocap_reader_ops = {mocap_reader_next, mocap_reader_free, NULL};
 
 int rf_mocap_reader_open(rf_reader *r, FILE *fp, const char *path)
 {

@@ -325,7 +325,7 @@ static void ntu_free(void *impl)
     free(r);
 }
 
-static const rf_reader_ops ntu_ops = {ntu_next, ntu_free};
+static const rf_reader_ops ntu_ops = {ntu_next, ntu_free, NULL};
 
 int rf_ntu_reader_open(rf_reader *r, FILE *fp, const char *path)
 {
