@@ -1,6 +1,8 @@
 """anim_keys_fk.py - the FK of a reduced Unity clip against the clip of every key.
 
-    python3 anim_keys_fk.py ALL.anim REDUCED.anim RIG.bvh FPS MM DEG [--gaps T:G,...]
+    python3 anim_keys_fk.py ALL.anim RIG.bvh FPS [--gaps T:G,...] REDUCED.anim MM DEG [...]
+
+(each REDUCED.anim MM DEG triple checked against ALL.anim, read once)
 
 Our own reading of both clips, independent of Reflecta's C code: PyYAML
 parses them (Unity's !u! tags read as plain mappings) and numpy evaluates
@@ -178,14 +180,23 @@ def pose(rig, rots, pos, times):
 
 
 def main(argv):
-    all_path, red_path, bvh, fps, mm, deg = argv[1], argv[2], argv[3], float(argv[4]), \
-        float(argv[5]), float(argv[6])
+    all_path, bvh, fps = argv[1], argv[2], float(argv[3])
+    rest = argv[4:]
     gaps = []
-    if len(argv) > 8 and argv[7] == "--gaps" and argv[8]:
-        gaps = [tuple(float(x) for x in g.split(":")) for g in argv[8].split(",")]
-    fails = []
+    if len(rest) >= 2 and rest[0] == "--gaps":
+        gaps = [tuple(float(x) for x in g.split(":")) for g in rest[1].split(",") if g]
+        rest = rest[2:]
     rig = read_rig(bvh)
-    ca, cr = load_clip(all_path), load_clip(red_path)
+    ca = load_clip(all_path)
+    rc = 0
+    for i in range(0, len(rest) - 2, 3):
+        rc |= check_one(ca, rig, bvh, fps, gaps, rest[i], float(rest[i + 1]), float(rest[i + 2]))
+    return rc
+
+
+def check_one(ca, rig, bvh, fps, gaps, red_path, mm, deg):
+    fails = []
+    cr = load_clip(red_path)
     frames = int(round(float(ca["m_AnimationClipSettings"]["m_StopTime"]) * fps)) + 1
     times = np.arange(frames) / fps
     worst = {}

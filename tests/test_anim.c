@@ -169,6 +169,7 @@ static void test_layout(void)
 {
     rf_write_options opt;
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a frame */
     opt.fps = 10;
     char *text = export_text("Ges01_wavehand.csv", 0, "test_anim_layout.anim", &opt, NULL);
     REQUIRE(text);
@@ -281,6 +282,7 @@ static void test_unity_frame(void)
     rf_write_options opt;
     uint64_t id;
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a frame */
     opt.fps = 10;
     char *text = export_text("Ges01_wavehand.csv", 0, "test_anim_frame.anim", &opt, NULL);
     REQUIRE(text);
@@ -332,6 +334,7 @@ static void test_paths(void)
     char file[512];
     int err;
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a frame */
     opt.fps = 5;
     opt.rig = "mixamo";
     char *text = export_text("Ges01_wavehand.csv", 0, "test_anim_mixamo.anim", &opt, NULL);
@@ -348,6 +351,7 @@ static void test_paths(void)
           fp);
     fclose(fp);
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a frame */
     opt.fps = 5;
     opt.paths_file = file;
     text = export_text("Ges01_wavehand.csv", 0, "test_anim_paths.anim", &opt, NULL);
@@ -387,6 +391,7 @@ static void test_face(void)
 {
     rf_write_options opt;
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a frame */
     opt.fps = 5;
     char *text = export_text("Ges01_wavehand.csv", 1, "test_anim_face.anim", &opt, NULL);
     REQUIRE(text);
@@ -428,6 +433,7 @@ static void test_style_2015(void)
 {
     rf_write_options opt;
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a frame */
     opt.anim_style = "reflecta-2015";
     char *text = export_text("Ges01_wavehand.csv", 1, "test_anim_2015.anim", &opt, NULL);
     REQUIRE(text);
@@ -460,6 +466,7 @@ static void test_legacy_and_bodies(void)
     rf_write_options opt;
     char a[512], b[512];
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a frame */
     opt.legacy_clip = 1;
     opt.fps = 5;
     char *text = export_text("Ges01_wavehand.csv", 0, "test_anim_legacy.anim", &opt, NULL);
@@ -469,6 +476,7 @@ static void test_legacy_and_bodies(void)
     free(text);
 
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a frame */
     text = export_text("two_bodies.skeleton", 1, "test_anim_two.anim", &opt, NULL);
     REQUIRE(text);
     test_tmp_path(a, sizeof a, "test_anim_two.body1.anim");
@@ -508,14 +516,17 @@ static void test_face_only_and_errors(void)
 
     int err;
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a frame */
     opt.rig = "robot";
     CHECK(export_text("Ges01_wavehand.csv", 0, "test_anim_err.anim", &opt, &err) == NULL);
     CHECK(err == RF_EINVAL);
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a frame */
     opt.anim_style = "reflecta-1999";
     CHECK(export_text("Ges01_wavehand.csv", 0, "test_anim_err.anim", &opt, &err) == NULL);
     CHECK(err == RF_EINVAL);
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a frame */
     opt.paths_file = "/nonexistent/paths.txt";
     CHECK(export_text("Ges01_wavehand.csv", 0, "test_anim_err.anim", &opt, &err) == NULL);
     CHECK(err == RF_EIO);
@@ -526,6 +537,7 @@ static void test_face_only_and_errors(void)
         fclose(fp);
     /* A BVH take: its own hierarchy and names. */
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a frame */
     opt.fps = 10;
     text = export_text("small.bvh", 0, "test_anim_bvh.anim", &opt, &err);
     CHECK(text != NULL);

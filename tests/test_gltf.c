@@ -95,6 +95,7 @@ static int convert_cli(int argc, char **argv)
 {
     rf_write_options opt;
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a sample */
     for (int i = 4; i < argc; i++) {
         const char *a = argv[i];
         if (strncmp(a, "rig=", 4) == 0)
@@ -528,7 +529,10 @@ static void test_write_body(void)
     rf_motion m;
     test_data_path(in, sizeof in, "Ges01_wavehand.csv");
     tmp_file(out, sizeof out, "test_gltf_body.glb");
-    REQUIRE(convert_with(in, out, NULL) == 0);
+    rf_write_options all;
+    rf_write_options_init(&all);
+    all.keys = "all"; /* one key a sample, checked below */
+    REQUIRE(convert_with(in, out, &all) == 0);
     REQUIRE(doc_read(&d, out) == 0);
     CHECK(strcmp(cJSON_GetStringValue(get(get(d.json, "asset"), "version")), "2.0") == 0);
     CHECK(cJSON_GetArraySize(get(d.json, "skins")) == 1);
@@ -613,6 +617,7 @@ static void test_write_grid_and_gltf(void)
     test_data_path(in, sizeof in, "Ges01_wavehand.csv");
     tmp_file(out, sizeof out, "test_gltf_grid.gltf");
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a sample */
     opt.fps = 10;
     opt.rig = "mixamo";
     REQUIRE(convert_with(in, out, &opt) == 0);
@@ -651,6 +656,7 @@ static void test_two_bodies(void)
     /* One body asked for. */
     rf_write_options opt;
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a sample */
     opt.body = 1;
     REQUIRE(convert_with(in, out, &opt) == 0);
     REQUIRE(doc_read(&d, out) == 0);
@@ -671,6 +677,7 @@ static void test_face(void)
     for (int k = 0; k < 2; k++) {
         rf_write_options opt;
         rf_write_options_init(&opt);
+        opt.keys = "all"; /* these check one key a sample */
         opt.face_map = k == 0 ? NULL : maps[k];
         tmp_file(out, sizeof out, k == 0 ? "test_gltf_face.glb" : "test_gltf_face_mixamo.glb");
         REQUIRE(convert_with(take_path, out, &opt) == 0);
@@ -740,9 +747,11 @@ static void test_errors(void)
     tmp_file(out, sizeof out, "test_gltf_error.glb");
     remove(out);
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a sample */
     opt.rig = "robot";
     CHECK(convert_with(in, out, &opt) == RF_EINVAL);
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a sample */
     opt.face_map = "klingon";
     CHECK(convert_with(in, out, &opt) == RF_ENOTFOUND);
     FILE *fp = fopen(out, "rb");
@@ -752,6 +761,7 @@ static void test_errors(void)
     /* A BVH take keeps its own hierarchy and refuses a rig. */
     test_data_path(in, sizeof in, "small.bvh");
     rf_write_options_init(&opt);
+    opt.keys = "all"; /* these check one key a sample */
     opt.rig = "mecanim";
     CHECK(convert_with(in, out, &opt) == RF_EINVAL);
     doc d;

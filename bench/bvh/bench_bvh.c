@@ -9,8 +9,9 @@
  * parse: rf_bvh_parse over text already in memory. read_file: rf_bvh_read_file
  * (open, read, parse, from the page cache). take: the rf_reader behind
  * `reflecta info/convert` (open and parse, then FK and metres for every
- * frame). write: rf_bvh_write to PATH (default /tmp/bench_bvh_out.bvh).
- * Each figure is the median of N runs (default 30), in MB/s of the input
+ * frame), and take_nofk the same reader told no joint values are read
+ * (rf_reader_want 0: no FK, what `reflecta info` does). write: rf_bvh_write to PATH (default
+ * /tmp/bench_bvh_out.bvh). Each figure is the median of N runs (default 30), in MB/s of the input
  * file (write: of the output file, and its size); 1 MB = 1e6 bytes.
  */
 #include <stdio.h>
@@ -116,27 +117,33 @@ int main(int argc, char **argv)
     }
     double read_s = median(t, reps);
 
-    /* take reader (open + parse, then FK and metres for every frame) */
+    /* take reader (open + parse, then FK and metres for every frame; with
+     * want 0, as `reflecta info`, no FK) */
     size_t frames_read = 0;
-    for (int r = 0; r < reps; r++) {
-        rf_reader *rd = NULL;
-        rf_frame frame;
-        int rc;
-        double t0 = now_s();
-        if (rf_reader_open(&rd, path, RF_FMT_BVH) < 0)
-            return fail("reader open");
-        if (rf_frame_init(&frame, rf_reader_meta(rd)->joint_count) < 0)
-            return fail("frame");
-        frames_read = 0;
-        while ((rc = rf_reader_next(rd, &frame)) > 0)
-            frames_read++;
-        t[r] = now_s() - t0;
-        rf_frame_dispose(&frame);
-        rf_reader_free(rd);
-        if (rc < 0)
-            return fail("reader next");
+    double take_s = 0, take_nofk_s = 0;
+    for (int pass = 0; pass < 2; pass++) {
+        for (int r = 0; r < reps; r++) {
+            rf_reader *rd = NULL;
+            rf_frame frame;
+            int rc;
+            double t0 = now_s();
+            if (rf_reader_open(&rd, path, RF_FMT_BVH) < 0)
+                return fail("reader open");
+            if (rf_frame_init(&frame, rf_reader_meta(rd)->joint_count) < 0)
+                return fail("frame");
+            if (pass == 1)
+                rf_reader_want(rd, 0);
+            frames_read = 0;
+            while ((rc = rf_reader_next(rd, &frame)) > 0)
+                frames_read++;
+            t[r] = now_s() - t0;
+            rf_frame_dispose(&frame);
+            rf_reader_free(rd);
+            if (rc < 0)
+                return fail("reader next");
+        }
+        *(pass ? &take_nofk_s : &take_s) = median(t, reps);
     }
-    double take_s = median(t, reps);
 
     /* write */
     if (rf_bvh_parse(&bvh, text, (size_t)size, path) < 0)
@@ -168,6 +175,7 @@ int main(int argc, char **argv)
     printf("read_file_ms=%.3f\nread_file_mb_s=%.1f\n", read_s * 1e3, mb / read_s);
     printf("take_ms=%.3f\ntake_mb_s=%.1f\ntake_frames=%zu\n", take_s * 1e3, mb / take_s,
            frames_read);
+    printf("take_nofk_ms=%.3f\ntake_nofk_mb_s=%.1f\n", take_nofk_s * 1e3, mb / take_nofk_s);
     printf("write_ms=%.3f\nwrite_bytes=%ld\nwrite_mb_s=%.1f\n", write_s * 1e3, out_size,
            (double)out_size / 1e6 / write_s);
     rf_bvh_dispose(&bvh);

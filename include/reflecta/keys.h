@@ -27,7 +27,10 @@
  * carries them: the writer flags their first and last frames), nor at the
  * first and last frame; only a curve that holds one value at every frame
  * is written with its two end keys alone (it is the same curve at every
- * time). Slopes are fitted to the samples between the keys.
+ * time). Under RF_KEYS_HERMITE the keys' values and slopes are fitted to
+ * the samples between them (least squares; quaternion keys kept unit), so
+ * a writer writes rf_keys_curve.value, not the samples; under
+ * RF_KEYS_LINEAR the values are the samples.
  */
 #ifndef REFLECTA_KEYS_H
 #define REFLECTA_KEYS_H
@@ -85,6 +88,7 @@ typedef struct {
     size_t count;
     int comps;
     uint32_t *frame;
+    float *value; /* count * comps: the keys' values (fitted, see above) */
     float *slope;
 } rf_keys_curve;
 

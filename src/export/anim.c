@@ -198,11 +198,10 @@ static void anim_value(FILE *fp, const float *v, int comps)
     fputc('}', fp);
 }
 
-/* The `curve:` block of one curve: frame k component c is v[k*stride + c];
- * its keys are kc's, their slopes kc->slope from component comp0 on (the
- * Hermite slopes Unity evaluates: in and out the same). */
-static void anim_curve(FILE *fp, const float *v, size_t stride, int comps, const rf_keys_curve *kc,
-                       int comp0, const anim_clip *cl)
+/* The `curve:` block of one curve of comps components: kc's keys, their
+ * values and slopes from component comp0 on (the Hermite slopes Unity
+ * evaluates: in and out the same). */
+static void anim_curve(FILE *fp, int comps, const rf_keys_curve *kc, int comp0, const anim_clip *cl)
 {
     static const float third[4] = {0.33333334f, 0.33333334f, 0.33333334f, 0.33333334f};
     double dt = 1.0 / cl->fps;
@@ -213,7 +212,7 @@ static void anim_curve(FILE *fp, const float *v, size_t stride, int comps, const
         const float *slope = kc->slope + i * (size_t)kc->comps + comp0;
         fprintf(fp, "      - serializedVersion: 3\n        time: %s\n        value: ",
                 anim_num(b, (float)((double)k * dt)));
-        anim_value(fp, v + k * stride, comps);
+        anim_value(fp, kc->value + i * (size_t)kc->comps + comp0, comps);
         fputs("\n        inSlope: ", fp);
         anim_value(fp, slope, comps);
         fputs("\n        outSlope: ", fp);
@@ -263,27 +262,26 @@ static const char *const pos_attr[3] = {"m_LocalPosition.x", "m_LocalPosition.y"
 /* The float curves (m_FloatCurves, and again in m_EditorCurves). */
 static void anim_floats(FILE *fp, const anim_clip *cl, const anim_setup *su, int editor)
 {
-    size_t f = cl->frames;
     for (size_t i = 0; su->style2015 && i < cl->bones; i++)
         for (int c = 0; c < 4; c++) {
             size_t b = (size_t)cl->bone[i];
-            anim_curve(fp, cl->rot + b * f * 4 + c, 4, 1, &cl->keys.rot[b], c, cl);
+            anim_curve(fp, 1, &cl->keys.rot[b], c, cl);
             anim_float_tail(fp, rot_attr_2015[c], cl->path[b], 4);
         }
     for (size_t i = 0; !su->style2015 && editor && i < cl->bones; i++) {
         size_t b = (size_t)cl->bone[i];
         if (i == 0 && cl->root_pos)
             for (int c = 0; c < 3; c++) {
-                anim_curve(fp, cl->pos + c, 3, 1, &cl->keys.pos, c, cl);
+                anim_curve(fp, 1, &cl->keys.pos, c, cl);
                 anim_float_tail(fp, pos_attr[c], cl->path[b], 4);
             }
         for (int c = 0; c < 4; c++) {
-            anim_curve(fp, cl->rot + b * f * 4 + c, 4, 1, &cl->keys.rot[b], c, cl);
+            anim_curve(fp, 1, &cl->keys.rot[b], c, cl);
             anim_float_tail(fp, rot_attr[c], cl->path[b], 4);
         }
     }
     for (size_t i = 0; i < cl->faces; i++) {
-        anim_curve(fp, cl->face + i * f, 1, 1, &cl->keys.scalar[i], 0, cl);
+        anim_curve(fp, 1, &cl->keys.scalar[i], 0, cl);
         anim_float_tail(fp, cl->face_attr[i], su->face_path, 137);
     }
 }
@@ -306,13 +304,13 @@ static void anim_write_clip(FILE *fp, const char *name, const anim_clip *cl, con
     fputs(vectors ? "  m_RotationCurves:\n" : "  m_RotationCurves: []\n", fp);
     for (size_t i = 0; vectors && i < cl->bones; i++) {
         size_t bi = (size_t)cl->bone[i];
-        anim_curve(fp, cl->rot + bi * f * 4, 4, 4, &cl->keys.rot[bi], 0, cl);
+        anim_curve(fp, 4, &cl->keys.rot[bi], 0, cl);
         anim_path_tail(fp, cl->path[bi]);
     }
     fputs("  m_CompressedRotationCurves: []\n  m_EulerCurves: []\n", fp);
     if (vectors && cl->root_pos) {
         fputs("  m_PositionCurves:\n", fp);
-        anim_curve(fp, cl->pos, 3, 3, &cl->keys.pos, 0, cl);
+        anim_curve(fp, 3, &cl->keys.pos, 0, cl);
         anim_path_tail(fp, cl->path[cl->bone[0]]);
     } else {
         fputs("  m_PositionCurves: []\n", fp);

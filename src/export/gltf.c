@@ -143,21 +143,11 @@ static int gltf_keys_input(gltf_doc *d, gltf_inputs *in, gltf_times *t, const rf
     return acc;
 }
 
-/* The output accessor of curve kc: comps values a key from v (frame k at
- * v[k * comps]). */
-static int gltf_keys_output(gltf_doc *d, const float *v, int comps, const rf_keys_curve *kc)
+/* The output accessor of curve kc: its keys' values. */
+static int gltf_keys_output(gltf_doc *d, const rf_keys_curve *kc)
 {
-    float *out = malloc(kc->count * (size_t)comps * sizeof *out);
-    if (!out) {
-        d->failed = 1;
-        return -1;
-    }
-    for (size_t i = 0; i < kc->count; i++)
-        memcpy(out + i * (size_t)comps, v + kc->frame[i] * (size_t)comps,
-               (size_t)comps * sizeof *out);
-    int acc = rf__gltf_accessor_f32(d, out, kc->count, comps == 3 ? "VEC3" : "VEC4", comps, 0, 0);
-    free(out);
-    return acc;
+    return rf__gltf_accessor_f32(d, kc->value, kc->count, kc->comps == 3 ? "VEC3" : "VEC4",
+                                 kc->comps, 0, 0);
 }
 
 /* Reduces the body's curves (LINEAR, as glTF and Blender interpolate
@@ -474,12 +464,12 @@ static int gltf_body(gltf_doc *d, const rf_motion *m, size_t k, const rf_export_
         goto done;
     inputs.count = 0;
     rf__gltf_channel(d, first, "translation", gltf_keys_input(d, &inputs, &times, &keys.pos),
-                     gltf_keys_output(d, root, 3, &keys.pos));
+                     gltf_keys_output(d, &keys.pos));
     for (size_t b = 0; b < nb; b++)
         if (!rig->bones[b].end_site)
             rf__gltf_channel(d, first + (int)b, "rotation",
                              gltf_keys_input(d, &inputs, &times, &keys.rot[b]),
-                             gltf_keys_output(d, rot + b * times.count * 4, 4, &keys.rot[b]));
+                             gltf_keys_output(d, &keys.rot[b]));
     rf_keys_result_dispose(&keys);
     if (d->failed) {
         err = rf_error_set(RF_ENOMEM, where, 0, 0, "out of memory");

@@ -7,9 +7,10 @@
  *    target evaluates: Hermite with the samples' slopes, or linear)
  *    exceeds the curve's own bound. A rotation's bound is the smaller of
  *    the angle bound and the position bound over the bone's reach (the
- *    farthest joint below it in the rest pose). Hermite slopes are then
- *    fitted to the samples between the keys (least squares, one
- *    tridiagonal system a component) and rounded to 4 significant digits.
+ *    farthest joint below it in the rest pose). Hermite values and slopes
+ *    are then fitted to the samples between the keys (least squares, one
+ *    banded system a component; quaternion keys normalized), slopes
+ *    rounded to 4 significant digits.
  * 2. The whole rig: pose every frame from the reduced curves and from the
  *    samples, compare every joint's world position and rotation, and
  *    where the bound is exceeded add a key back to the curve above that
@@ -17,8 +18,11 @@
  *    repeat until every frame is within the bound. This ends: each pass
  *    adds a key, and a curve keyed at every frame is exact.
  * 3. Pruning: every key that is not fixed is dropped in turn, with its
- *    neighbours' slopes refitted, when every frame of the spans it
- *    touches still poses within the bound.
+ *    neighbours' values and slopes refitted, when every frame of the spans
+ *    it touches still poses within the bound.
+ * Fitted values may keep step 2 from settling: after KEYS_VALUE_PASSES
+ * passes the keys take the samples' values (slopes still fitted), and
+ * from then on a frame keyed on every curve above a joint is exact.
  * Every check aims at 97% of the bound, a margin for single-precision
  * evaluators. A curve that holds one value throughout keeps its two end
  * keys only: it is the same curve at every time, gap or not.
@@ -33,7 +37,11 @@
 #define KEYS_MARGIN       0.97
 #define KEYS_MAX_PASSES   400
 #define KEYS_SLOPE_DIGITS 4
-#define KEYS_SHARE        1.0 /* a curve's share of the bound in step 1 */
+#define KEYS_VALUE_PASSES 40 /* passes with fitted values before the samples' */
+#ifndef KEYS_FIT_VALUES
+#define KEYS_FIT_VALUES 1
+#endif
+#define KEYS_SHARE 1.0 /* a curve's share of the bound in step 1 */
 
 void rf_keys_options_init(rf_keys_options *opt)
 {
@@ -132,6 +140,8 @@ typedef struct {
     const float *v; /* frames * comps */
     float *slope;   /* frames * comps slopes, used at the keys (fitted) */
     float *dense;   /* frames * comps slopes of the samples (rf_keys_slope) */
+    float *kv;      /* frames * comps values, used at the keys (fitted, else the samples) */
+    int fitv;       /* 1: the keys' values are fitted too (Hermite rotations, positions) */
     uint8_t *key;   /* frames flags */
     uint32_t *prev; /* frames: the last key <= k (step 2) */
     uint32_t *next; /* frames: the first key >= k (step 2) */
@@ -152,7 +162,7 @@ static void keys_eval(const keys_ctx *x, const keys_curve *c, size_t a, size_t b
                       double out[4], double alt[4])
 {
     const double *t = x->in->t;
-    const float *va = c->v + a * (size_t)c->comps, *vb = c->v + b * (size_t)c->comps;
+    const float *va = c->kv + a * (size_t)c->comps, *vb = c->kv + b * (size_t)c->comps;
     if (a == b || k == a) {
         for (int i = 0; i < c->comps; i++)
             out[i] = alt[i] = va[i];
@@ -215,7 +225,7 @@ static double keys_error(const keys_ctx *x, const keys_curve *c, size_t a, size_
     keys_eval(x, c, a, b, k, out, alt);
     if (c->kind == KC_ROT) {
         if (x->in->interp == RF_KEYS_LINEAR) {
-            const float *va = c->v + a * 4, *vb = c->v + b * 4;
+            const float *va = c->kv + a * 4, *vb = c->kv + b * 4;
             if (va[0] * vb[0] + va[1] * vb[1] + va[2] * vb[2] + va[3] * vb[3] < 0)
                 return INFINITY; /* slerp would take the other way round */
         }
@@ -296,8 +306,8 @@ static void keys_basis(const keys_ctx *x, const keys_curve *c, size_t a, size_t 
 {
     const double *t = x->in->t;
     double dt = t[b] - t[a], u = (t[k] - t[a]) / dt, u2 = u * u, u3 = u2 * u;
-    *base = (2 * u3 - 3 * u2 + 1) * c->v[a * (size_t)c->comps + (size_t)i] +
-            (-2 * u3 + 3 * u2) * c->v[b * (size_t)c->comps + (size_t)i];
+    *base = (2 * u3 - 3 * u2 + 1) * c->kv[a * (size_t)c->comps + (size_t)i] +
+            (-2 * u3 + 3 * u2) * c->kv[b * (size_t)c->comps + (size_t)i];
     w[0] = (u3 - 2 * u2 + u) * dt;
     w[1] = (u3 - u2) * dt;
 }
@@ -407,6 +417,207 @@ static void keys_refit2(const keys_ctx *x, keys_curve *c, size_t pa, size_t a, s
     }
 }
 
+/* Unit quaternions at key k of a rotation curve's fitted values. */
+static void keys_unit(keys_curve *c, size_t k)
+{
+    if (c->kind != KC_ROT)
+        return;
+    float *q = c->kv + k * 4;
+    double len =
+        sqrt((double)q[0] * q[0] + (double)q[1] * q[1] + (double)q[2] * q[2] + (double)q[3] * q[3]);
+    for (int i = 0; len > 0 && i < 4; i++)
+        q[i] = (float)(q[i] / len);
+}
+
+/* The Hermite coefficients of frame k on the unknowns (v_a, m_a, v_b,
+ * m_b) of the keys around it: frame k in span a..b (a == b: a key). */
+static void keys_coef(const keys_ctx *x, size_t a, size_t b, size_t k, double w[4])
+{
+    if (a == b || k == a) {
+        w[0] = 1, w[1] = w[2] = w[3] = 0;
+        return;
+    }
+    const double *t = x->in->t;
+    double dt = t[b] - t[a], u = (t[k] - t[a]) / dt, u2 = u * u, u3 = u2 * u;
+    w[0] = 2 * u3 - 3 * u2 + 1;
+    w[1] = (u3 - 2 * u2 + u) * dt;
+    w[2] = -2 * u3 + 3 * u2;
+    w[3] = (u3 - u2) * dt;
+}
+
+/* Least-squares values and slopes at every key of c: per component one
+ * banded system (half bandwidth 3) over v0 m0 v1 m1 ..., solved by a band
+ * Cholesky; slopes stay near the samples' and values near the samples
+ * where the frames say little. */
+static int keys_fit_values(const keys_ctx *x, keys_curve *c)
+{
+    size_t n = x->n, m = 0;
+    for (size_t k = 0; k < n; k++)
+        m += c->key[k] != 0;
+    size_t N = 2 * m;
+    double *A = malloc(N * 4 * sizeof *A), *r = malloc(N * sizeof *r);
+    uint32_t *kf = malloc(m * sizeof *kf);
+    if (!A || !r || !kf) {
+        free(A);
+        free(r);
+        free(kf);
+        return RF_ENOMEM;
+    }
+    double lam = keys_lambda(x), lamv = 1e-6;
+    size_t comps = (size_t)c->comps;
+    for (size_t k = 0, j = 0; k < n; k++)
+        if (c->key[k])
+            kf[j++] = (uint32_t)k;
+    for (size_t i = 0; i < comps; i++) {
+        memset(A, 0, N * 4 * sizeof *A);
+        for (size_t j = 0; j < m; j++) {
+            A[(2 * j) * 4] = lamv;
+            r[2 * j] = lamv * c->v[kf[j] * comps + i];
+            A[(2 * j + 1) * 4] = lam;
+            r[2 * j + 1] = lam * c->dense[kf[j] * comps + i];
+        }
+        for (size_t j = 0; j < m; j++) {
+            size_t a = kf[j], b = j + 1 < m ? kf[j + 1] : a + 1;
+            for (size_t k = a; k < b; k++) {
+                double w[4];
+                keys_coef(x, a, k == a ? a : b, k, w);
+                size_t base = 2 * j;
+                double y = c->v[k * comps + i];
+                for (int p = 0; p < 4; p++) {
+                    if (w[p] == 0 || base + (size_t)p >= N)
+                        continue;
+                    r[base + (size_t)p] += w[p] * y;
+                    for (int q = p; q < 4; q++)
+                        if (base + (size_t)q < N)
+                            A[(base + (size_t)p) * 4 + (size_t)(q - p)] += w[p] * w[q];
+                }
+            }
+        }
+        /* Band Cholesky A = R^T R, R upper with 3 superdiagonals, in place. */
+        int ok = 1;
+        for (size_t a = 0; a < N && ok; a++) {
+            for (size_t d = 0; d < 4 && a + d < N; d++) {
+                size_t b = a + d;
+                double sum = A[a * 4 + d];
+                for (size_t k = b >= 3 ? b - 3 : 0; k < a; k++)
+                    sum -= A[k * 4 + (a - k)] * A[k * 4 + (b - k)];
+                if (d == 0) {
+                    if (!(sum > 0)) {
+                        ok = 0;
+                        break;
+                    }
+                    A[a * 4] = sqrt(sum);
+                } else {
+                    A[a * 4 + d] = sum / A[a * 4];
+                }
+            }
+        }
+        if (!ok)
+            continue;
+        for (size_t a = 0; a < N; a++) {
+            double sum = r[a];
+            for (size_t k = a >= 3 ? a - 3 : 0; k < a; k++)
+                sum -= A[k * 4 + (a - k)] * r[k];
+            r[a] = sum / A[a * 4];
+        }
+        for (size_t a = N; a-- > 0;) {
+            double sum = r[a];
+            for (size_t d = 1; d < 4 && a + d < N; d++)
+                sum -= A[a * 4 + d] * r[a + d];
+            r[a] = sum / A[a * 4];
+        }
+        for (size_t j = 0; j < m; j++) {
+            c->kv[kf[j] * comps + i] = (float)r[2 * j];
+            c->slope[kf[j] * comps + i] = keys_round(r[2 * j + 1]);
+        }
+    }
+    for (size_t j = 0; j < m; j++)
+        keys_unit(c, kf[j]);
+    free(A);
+    free(r);
+    free(kf);
+    return 0;
+}
+
+/* After a key between a and b is dropped: refits the values and slopes
+ * of a and b over the spans pa..a..b..nb (frames a and b included), the
+ * keys pa and nb held. */
+static void keys_refit4(const keys_ctx *x, keys_curve *c, size_t pa, size_t a, size_t b, size_t nb)
+{
+    size_t comps = (size_t)c->comps;
+    double lam = keys_lambda(x), lamv = 1e-6;
+    for (size_t i = 0; i < comps; i++) {
+        double M[4][5];
+        memset(M, 0, sizeof M);
+        M[0][0] = lamv, M[0][4] = lamv * c->v[a * comps + i];
+        M[1][1] = lam, M[1][4] = lam * c->dense[a * comps + i];
+        M[2][2] = lamv, M[2][4] = lamv * c->v[b * comps + i];
+        M[3][3] = lam, M[3][4] = lam * c->dense[b * comps + i];
+        size_t from = pa < a ? pa + 1 : a, to = nb > b ? nb : b + 1;
+        for (size_t k = from; k < to; k++) {
+            double w[4], g[4] = {0, 0, 0, 0}, y = c->v[k * comps + i];
+            if (k < a) { /* span pa..a: (v_pa, m_pa) held */
+                keys_coef(x, pa, a, k, w);
+                y -= w[0] * c->kv[pa * comps + i] + w[1] * c->slope[pa * comps + i];
+                g[0] = w[2], g[1] = w[3];
+            } else if (k < b) {
+                keys_coef(x, a, k == a ? a : b, k, w);
+                memcpy(g, w, sizeof g);
+            } else if (k == b) {
+                g[2] = 1;
+            } else { /* span b..nb: (v_nb, m_nb) held */
+                keys_coef(x, b, nb, k, w);
+                y -= w[2] * c->kv[nb * comps + i] + w[3] * c->slope[nb * comps + i];
+                g[2] = w[0], g[3] = w[1];
+            }
+            for (int p = 0; p < 4; p++) {
+                M[p][4] += g[p] * y;
+                for (int q = 0; q < 4; q++)
+                    M[p][q] += g[p] * g[q];
+            }
+        }
+        int ok = 1;
+        for (int p = 0; p < 4 && ok; p++) {
+            int best = p;
+            for (int q = p + 1; q < 4; q++)
+                if (fabs(M[q][p]) > fabs(M[best][p]))
+                    best = q;
+            if (!(fabs(M[best][p]) > 0)) {
+                ok = 0;
+                break;
+            }
+            for (int q = 0; q < 5 && best != p; q++) {
+                double tmp = M[p][q];
+                M[p][q] = M[best][q];
+                M[best][q] = tmp;
+            }
+            for (int q = 0; q < 4; q++) {
+                if (q == p)
+                    continue;
+                double f = M[q][p] / M[p][p];
+                for (int e = p; e < 5; e++)
+                    M[q][e] -= f * M[p][e];
+            }
+        }
+        if (!ok)
+            continue;
+        c->kv[a * comps + i] = (float)(M[0][4] / M[0][0]);
+        c->slope[a * comps + i] = keys_round(M[1][4] / M[1][1]);
+        c->kv[b * comps + i] = (float)(M[2][4] / M[2][2]);
+        c->slope[b * comps + i] = keys_round(M[3][4] / M[3][3]);
+    }
+    keys_unit(c, a);
+    keys_unit(c, b);
+}
+
+/* Fits c's keys: values and slopes, or slopes alone. */
+static int keys_refit(const keys_ctx *x, keys_curve *c)
+{
+    if (x->in->interp != RF_KEYS_HERMITE)
+        return 0;
+    return c->fitv ? keys_fit_values(x, c) : keys_fit(x, c);
+}
+
 /* ---- step 2: the rig's FK ---- */
 
 typedef struct {
@@ -445,10 +656,10 @@ static void keys_pose(const keys_ctx *x, size_t k, int reduced, int variant, key
         double q[4], t[3], out[4], alt[4];
         const keys_curve *c = &x->c[b];
         const float *s = in->rot + (b * n + k) * 4;
-        if (reduced && c->key && !c->key[k]) {
+        if (reduced && c->key) {
             keys_eval(x, c, c->prev[k], c->next[k], k, out, alt);
             memcpy(q, variant ? alt : out, sizeof q);
-            local[b] = keys_qangle(q, s);
+            local[b] = c->key[k] && !c->fitv ? 0 : keys_qangle(q, s);
         } else {
             for (int i = 0; i < 4; i++)
                 q[i] = s[i];
@@ -460,7 +671,7 @@ static void keys_pose(const keys_ctx *x, size_t k, int reduced, int variant, key
         if (b == 0 && in->root_pos) {
             const keys_curve *pc = &x->c[in->bones];
             const float *ps = in->root_pos + k * 3;
-            if (reduced && !pc->key[k]) {
+            if (reduced) {
                 keys_eval(x, pc, pc->prev[k], pc->next[k], k, out, alt);
                 memcpy(t, out, sizeof t);
             } else {
@@ -542,7 +753,7 @@ static size_t keys_check(keys_ctx *x, const keys_xform *orig, const rf_keys_opti
                 double bs = 0;
                 for (int a = (int)j; a >= 0; a = in->parent[a]) {
                     const keys_curve *c = &x->c[a];
-                    if (!c->key || c->key[k] || local[a] <= 0)
+                    if (!c->key || (c->key[k] && !c->fitv) || local[a] <= 0)
                         continue;
                     double dx = o[j].p[0] - o[a].p[0], dy = o[j].p[1] - o[a].p[1],
                            dz = o[j].p[2] - o[a].p[2];
@@ -554,7 +765,7 @@ static size_t keys_check(keys_ctx *x, const keys_xform *orig, const rf_keys_opti
                         best = a;
                     }
                 }
-                if (in->root_pos && !x->c[nb].key[k] && pos_err / lim_m > bs) {
+                if (in->root_pos && (!x->c[nb].key[k] || x->c[nb].fitv) && pos_err / lim_m > bs) {
                     bs = pos_err / lim_m;
                     best = (int)nb;
                 }
@@ -636,24 +847,33 @@ static size_t keys_prune(keys_ctx *x, const keys_xform *orig, const rf_keys_opti
                 continue; /* (a constant curve has no fixed keys but its ends) */
             size_t a = c->prev[k - 1], b = c->next[k + 1], f, comps = (size_t)c->comps;
             size_t pa = a > 0 ? c->prev[a - 1] : a, nb = b + 1 < n ? c->next[b + 1] : b;
-            float save[8];
+            float save[8], savev[8];
             memcpy(save, c->slope + a * comps, comps * sizeof *save);
             memcpy(save + 4, c->slope + b * comps, comps * sizeof *save);
+            memcpy(savev, c->kv + a * comps, comps * sizeof *savev);
+            memcpy(savev + 4, c->kv + b * comps, comps * sizeof *savev);
             c->key[k] = 0;
             for (f = a + 1; f < b; f++) {
                 c->prev[f] = (uint32_t)a;
                 c->next[f] = (uint32_t)b;
             }
-            keys_refit2(x, c, pa, a, b, nb);
-            for (f = pa + 1; f < nb; f++)
-                if (f != a && f != b && !keys_frame_ok(x, orig, f, lim_m, lim_r, w, local))
+            if (c->fitv)
+                keys_refit4(x, c, pa, a, b, nb);
+            else
+                keys_refit2(x, c, pa, a, b, nb);
+            size_t from = c->fitv ? pa : pa + 1, to = c->fitv ? nb + 1 : nb;
+            for (f = from; f < to; f++)
+                if ((c->fitv || (f != a && f != b)) &&
+                    !keys_frame_ok(x, orig, f, lim_m, lim_r, w, local))
                     break;
-            if (f >= nb) {
+            if (f >= to) {
                 dropped++;
                 continue;
             }
             memcpy(c->slope + a * comps, save, comps * sizeof *save);
             memcpy(c->slope + b * comps, save + 4, comps * sizeof *save);
+            memcpy(c->kv + a * comps, savev, comps * sizeof *savev);
+            memcpy(c->kv + b * comps, savev + 4, comps * sizeof *savev);
             c->key[k] = 1;
             for (f = a + 1; f < b; f++) {
                 c->prev[f] = (uint32_t)(f < k ? a : k);
@@ -674,7 +894,8 @@ static int keys_emit(rf_keys_curve *out, const keys_ctx *x, const keys_curve *c)
     out->comps = c->comps;
     out->frame = malloc(m * sizeof *out->frame);
     out->slope = malloc(m * (size_t)c->comps * sizeof *out->slope);
-    if (!out->frame || !out->slope)
+    out->value = malloc(m * (size_t)c->comps * sizeof *out->value);
+    if (!out->frame || !out->slope || !out->value)
         return RF_ENOMEM;
     for (size_t k = 0; k < n; k++) {
         if (!c->key[k])
@@ -682,6 +903,8 @@ static int keys_emit(rf_keys_curve *out, const keys_ctx *x, const keys_curve *c)
         out->frame[out->count] = (uint32_t)k;
         memcpy(out->slope + out->count * (size_t)c->comps, c->slope + k * (size_t)c->comps,
                (size_t)c->comps * sizeof *out->slope);
+        memcpy(out->value + out->count * (size_t)c->comps, c->kv + k * (size_t)c->comps,
+               (size_t)c->comps * sizeof *out->value);
         out->count++;
     }
     return 0;
@@ -693,17 +916,20 @@ void rf_keys_result_dispose(rf_keys_result *res)
         return;
     free(res->pos.frame);
     free(res->pos.slope);
+    free(res->pos.value);
     memset(&res->pos, 0, sizeof res->pos);
     if (res->rot) {
         for (rf_keys_curve *c = res->rot; c->comps != -1; c++) {
             free(c->frame);
             free(c->slope);
+            free(c->value);
         }
     }
     if (res->scalar) {
         for (rf_keys_curve *c = res->scalar; c->comps != -1; c++) {
             free(c->frame);
             free(c->slope);
+            free(c->value);
         }
     }
     free(res->rot);
@@ -814,10 +1040,11 @@ int rf_keys_reduce(rf_keys_result *out, const rf_keys_input *in, const rf_keys_o
         c->key = calloc(n, 1);
         c->slope = malloc(n * (size_t)c->comps * sizeof *c->slope);
         c->dense = malloc(n * (size_t)c->comps * sizeof *c->dense);
+        c->kv = malloc(n * (size_t)c->comps * sizeof *c->kv);
         c->prev = malloc(n * sizeof *c->prev);
         c->next = malloc(n * sizeof *c->next);
         c->cand = malloc(n * sizeof *c->cand);
-        if (!c->key || !c->slope || !c->dense || !c->prev || !c->next || !c->cand) {
+        if (!c->key || !c->slope || !c->dense || !c->kv || !c->prev || !c->next || !c->cand) {
             err = RF_ENOMEM;
             goto done;
         }
@@ -827,10 +1054,14 @@ int rf_keys_reduce(rf_keys_result *out, const rf_keys_input *in, const rf_keys_o
                     rf_keys_slope(c->v + i, (size_t)c->comps, in->t, n, k);
         for (size_t k = 0; k < n * (size_t)c->comps; k++)
             c->slope[k] = opt->all ? c->dense[k] : keys_round(c->dense[k]);
+        memcpy(c->kv, c->v, n * (size_t)c->comps * sizeof *c->kv);
         out->keys_all += n;
         if (opt->all)
             memset(c->key, 1, n);
-        else if ((err = keys_reduce_curve(&x, c)) < 0 || (ci <= nb && (err = keys_fit(&x, c)) < 0))
+        else if ((err = keys_reduce_curve(&x, c)) < 0)
+            goto done;
+        c->fitv = !opt->all && ci <= nb && in->interp == RF_KEYS_HERMITE && KEYS_FIT_VALUES;
+        if (!opt->all && ci <= nb && (err = keys_refit(&x, c)) < 0)
             goto done;
     }
     /* The samples' FK, then check and add back until within the bound. */
@@ -842,9 +1073,20 @@ int rf_keys_reduce(rf_keys_result *out, const rf_keys_input *in, const rf_keys_o
         size_t bad = keys_check(&x, orig, opt, w, local, &out->worst_mm, &out->worst_deg);
         if (bad == 0 || out->passes >= KEYS_MAX_PASSES || keys_add_back(&x) == 0)
             break;
-        for (size_t ci = 0; ci <= nb && ci < x.count; ci++)
-            if (x.c[ci].key && (err = keys_fit(&x, &x.c[ci])) < 0)
+        /* Fitted values may not settle: after a while the keys take the
+         * samples' values, and then each pass brings a frame back exactly. */
+        int samples = out->passes == KEYS_VALUE_PASSES;
+        for (size_t ci = 0; ci <= nb && ci < x.count; ci++) {
+            keys_curve *c = &x.c[ci];
+            if (!c->key)
+                continue;
+            if (samples && c->fitv) {
+                c->fitv = 0;
+                memcpy(c->kv, c->v, n * (size_t)c->comps * sizeof *c->kv);
+            }
+            if ((err = keys_refit(&x, c)) < 0)
                 goto done;
+        }
     }
     if (!opt->all && out->passes < KEYS_MAX_PASSES) {
         keys_prune(&x, orig, opt, 1.0, w, local);
@@ -875,6 +1117,7 @@ done:
         free(x.c[ci].key);
         free(x.c[ci].slope);
         free(x.c[ci].dense);
+        free(x.c[ci].kv);
         free(x.c[ci].prev);
         free(x.c[ci].next);
         free(x.c[ci].cand);
