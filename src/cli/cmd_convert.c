@@ -62,6 +62,9 @@ void cmd_convert_help(void)
         "  --legacy-clip       .anim: a legacy clip (m_Legacy 1, the Animation component)\n"
         "  --mesh M            .fbx: mannequin (default: the skinned figure, the face as\n"
         "                      blend shapes) or none (the skeleton and its animation only)\n"
+        "");
+    /* (two strings: C99 compilers need only take 4095 characters one) */
+    printf(
         "  --keys all|reduce[:DEG[,MM]]\n"
         "                      .anim, .glb/.gltf: keyframes. reduce (default: 0.5 degrees,\n"
         "                      1 mm) keeps the keys that hold every joint's FK within DEG\n"
