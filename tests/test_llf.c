@@ -425,7 +425,18 @@ static void test_mapping(void)
     rf_face_mapper_apply(m, &take.frames[2]);
     CHECK(take.frames[2].face.weights[17] == before);
     rf_face_mapper_free(m);
-    CHECK(rf_face_mapper_create(&m, &take.meta, "mixamo", NULL, RF_FACE_FIXED) == RF_EUNSUP);
+    /* To Mixamo by name (face_channels.c): jawOpen is Jaw_Down, 0..100. */
+    REQUIRE(rf_face_mapper_create(&m, &take.meta, "mixamo", NULL, RF_FACE_FIXED) == 0);
+    rf_frame fm;
+    REQUIRE(rf_frame_init(&fm, take.meta.joint_count) == 0);
+    rf_frame_copy(&fm, &take.frames[2]);
+    rf_face_mapper_apply(m, &fm);
+    CHECK_NEAR(fm.face.weights[22], 100.0 * before, 1e-3);
+    rf_frame_dispose(&fm);
+    rf_face_mapper_free(m);
+    m = NULL;
+    /* Named channels never go back to Kinect units. */
+    CHECK(rf_face_mapper_create(&m, &take.meta, "kinect", NULL, RF_FACE_FIXED) == RF_EUNSUP);
     /* Aligned at a body frame time between two face samples. */
     rf_face face;
     CHECK(rf_face_sample(&face, &take, 25000, RF_FACE_LINEAR, 0) == 1);
