@@ -15,7 +15,7 @@ Inside Blender, dump the world head of every pose bone, frame by frame:
 
 With plain python3, compare:
 
-    python3 blender_fk.py check INPUT FORMAT BODY RIG FPS BLENDER_DUMP OURS_DUMP
+    python3 blender_fk.py check INPUT FORMAT BODY RIG FPS BLENDER_DUMP OURS_DUMP [MEAN P95]
         INPUT: the capture (FORMAT csv = KinectReader, ntu = NTU .skeleton);
         BODY: 0-based body in order of first appearance; RIG: kinect,
         mecanim or mixamo; FPS: the BVH's rate. Aligns the input's tracked
@@ -23,7 +23,8 @@ With plain python3, compare:
         with one rigid transform for the whole take (Horn's quaternion
         method), prints mean / p95 / max, and the largest distance between
         Blender's and our own FK (OURS_DUMP, same format). Exit 1 when
-        mean > 2 cm, p95 > 5 cm or Blender and ours differ by > 0.1 mm.
+        mean > MEAN cm (default 2), p95 > P95 cm (default 5) or Blender and
+        ours differ by > 0.1 mm.
     python3 blender_fk.py same A_DUMP B_DUMP TOL
         Blender shows the same pose for both dumps (every bone within TOL m).
     python3 blender_fk.py channels A.bvh B.bvh TOL
@@ -289,8 +290,10 @@ def percentile(v, q):
 
 
 def check(args):
-    inp, fmt, body, rig, fps, bl_path, ours_path = args
+    inp, fmt, body, rig, fps, bl_path, ours_path = args[:7]
     body, fps = int(body), float(fps)
+    max_mean = float(args[7]) / 100 if len(args) > 7 else 0.02
+    max_p95 = float(args[8]) / 100 if len(args) > 8 else 0.05
     frames = read_csv(inp) if fmt == "csv" else read_ntu(inp)
     names, bl = read_dump(bl_path)
     onames, ours = read_dump(ours_path)
@@ -318,7 +321,7 @@ def check(args):
     for k in bl:
         for i, bn in enumerate(names):
             worst = max(worst, dist(bl[k][i], ours[k][onames.index(bn)]))
-    ok = mean <= 0.02 and p95 <= 0.05 and worst <= 1e-4
+    ok = mean <= max_mean and p95 <= max_p95 and worst <= 1e-4
     print("%s %-34s body %d rig %-7s samples %6d  mean %.2f cm  p95 %.2f cm  max %.2f cm  "
           "blender-vs-ours %.4f mm" % ("ok  " if ok else "FAIL", inp.split("/")[-1], body + 1,
                                       rig, len(err), mean * 100, p95 * 100, max(err) * 100,

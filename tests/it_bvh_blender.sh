@@ -7,7 +7,9 @@
 # (tests/blender_fk.py, one Blender run for all of them) and reports the
 # world head of every pose bone per frame. Checks, per file:
 #   - Blender's joints match the input's tracked joints after one rigid
-#     alignment for the whole take: mean <= 2 cm, 95th percentile <= 5 cm;
+#     alignment for the whole take (issue 13's figures): the default export
+#     mean <= 1.4 cm, 95th percentile <= 4.5 cm; the solve alone (--filter
+#     none, kinect rig, every capture) mean <= 1.2 cm, p95 <= 4.2 cm;
 #   - Blender's joints match our own FK of the written file (rf_bvh_fk,
 #     through `test_skeleton --bvh-fk`) within 0.1 mm;
 #   - `assimp info` imports it (exit 0).
@@ -40,6 +42,9 @@ mkdir -p "$TMP"
 fail=0
 start=$(date +%s)
 
+# Limits of the check lines queued next (cm): mean, p95.
+LIMIT="1.4 4.5"
+
 # convert IN FORMAT BODY RIG NAME [options]: writes NAME.bvh, our FK of it,
 # a Blender job and a check line.
 convert() {
@@ -61,7 +66,7 @@ queue() {
         return
     fi
     echo "$TMP/$name.bvh $TMP/$name.bl 0.01" >>"$TMP/jobs.txt"
-    echo "$in $fmt $body $rig 30 $TMP/$name.bl $TMP/$name.ours" >>"$TMP/checks.txt"
+    echo "$in $fmt $body $rig 30 $TMP/$name.bl $TMP/$name.ours $LIMIT" >>"$TMP/checks.txt"
 }
 
 captures=()
@@ -79,6 +84,12 @@ for rig in kinect mecanim mixamo; do
     done
     convert "$DATA/ntu_pose.skeleton" ntu 0 "$rig" "ntu_pose.$rig"
 done
+# The solve alone: the fit, without the smoother.
+LIMIT="1.2 4.2"
+for f in "${captures[@]}"; do
+    convert "$f" csv 0 kinect "$(basename "$f" .csv).solve" --fps 30 --filter none
+done
+LIMIT="1.4 4.5"
 
 # Two bodies: one file per body, and the output itself is body 1.
 if [ -f "$DATA/two_bodies.skeleton" ]; then

@@ -160,6 +160,98 @@ static void test_rest_robust(void)
     rf_take_dispose(&take);
 }
 
+/* Mean and largest FK error of motion m against the export-frame joints
+ * (every joint, or only the nonly joints of only). */
+static void fk_error(const rf_motion *m, rf_vec3 (*joints)[RF_KJ_COUNT], const int *only, int nonly,
+                     double *mean, float *worst)
+{
+    rf_pose pose;
+    rf_vec3 pos[RF_MAX_JOINTS];
+    double sum = 0.0;
+    size_t n = 0;
+    *worst = 0.0f;
+    for (size_t i = 0; i < m->count; i++) {
+        rf_motion_pose(m, i, &pose);
+        rf_rig_fk(&m->rig, &pose, pos, NULL);
+        for (int k = 0; k < RF_KJ_COUNT; k++) {
+            int b = rf_rig_bone_for_joint(&m->rig, k), use = nonly == 0;
+            for (int o = 0; o < nonly; o++)
+                use |= only[o] == k;
+            if (b < 0 || !use)
+                continue;
+            float d = rf_vec3_distance(pos[b], joints[i][k]);
+            sum += (double)d;
+            *worst = fmaxf(*worst, d);
+            n++;
+        }
+    }
+    *mean = n ? sum / (double)n : 0.0;
+}
+
+/* Moves joint k of sample i of a make_take take to export-frame p. */
+static void set_joint(rf_take *take, int i, int k, rf_vec3 p)
+{
+    take->frames[i].bodies[0].joints[k].pos = rf_solve_map_position(p, 0);
+}
+
+/*
+ * The fit. The pelvis as the sensor sees it is not a rigid shape: here the
+ * left leg, whole, moves 3 cm up and down and 2 cm sideways against the
+ * spine (the leg keeps its lengths). A solve that keeps the pelvis rigid
+ * and points each bone at its joint carries the hip's error down the leg;
+ * the fit spreads it over the root, the spine and the leg and lands the
+ * knee, ankle and foot. And one tracked joint far off (the elbow, 30 cm,
+ * every tenth sample) does not drag its chain: the robust loss lets the
+ * wrist, hand and fingertips keep the arm.
+ */
+static void test_fit(void)
+{
+    static rf_vec3 joints[N_SAMPLES][RF_KJ_COUNT], truth[N_SAMPLES][RF_KJ_COUNT];
+    static const int leg[] = {RF_KJ_HIP_LEFT, RF_KJ_KNEE_LEFT, RF_KJ_ANKLE_LEFT, RF_KJ_FOOT_LEFT};
+    static const int below[] = {RF_KJ_KNEE_LEFT, RF_KJ_ANKLE_LEFT, RF_KJ_FOOT_LEFT};
+    static const int hand[] = {RF_KJ_WRIST_LEFT, RF_KJ_HAND_LEFT, RF_KJ_HAND_TIP_LEFT,
+                               RF_KJ_THUMB_LEFT};
+    rf_take take;
+    rf_motion m;
+    double mean;
+    float worst;
+    make_take(&take, N_SAMPLES, make_pose, 0, joints);
+    for (int i = 0; i < N_SAMPLES; i++) {
+        float t = (float)i * 0.0333f;
+        rf_vec3 d = axis3(0.02f * cosf(2.0f * t), 0.03f * sinf(3.0f * t), 0.0f);
+        for (size_t l = 0; l < 4; l++) {
+            joints[i][leg[l]] = rf_vec3_add(joints[i][leg[l]], d);
+            set_joint(&take, i, leg[l], joints[i][leg[l]]);
+        }
+    }
+    REQUIRE(rf_solve_body(&m, &take, 7, "kinect", NULL) == 0);
+    fk_error(&m, joints, NULL, 0, &mean, &worst);
+    printf("  shifting hip: all joints mean %.1f mm, largest %.1f mm;", mean * 1e3,
+           (double)worst * 1e3);
+    /* Bone by bone: 3.5 mm, largest 27.5 mm, the leg below the hip 12.6 mm. */
+    CHECK(mean < 0.0036);
+    CHECK(worst < 0.021f);
+    fk_error(&m, joints, below, 3, &mean, &worst);
+    printf(" knee, ankle, foot mean %.1f mm\n", mean * 1e3);
+    CHECK(mean < 0.009);
+    rf_motion_dispose(&m);
+    rf_take_dispose(&take);
+
+    make_take(&take, N_SAMPLES, make_pose, 0, truth);
+    for (int i = 3; i < N_SAMPLES; i += 10)
+        set_joint(&take, i, RF_KJ_ELBOW_LEFT,
+                  rf_vec3_add(truth[i][RF_KJ_ELBOW_LEFT], axis3(0.0f, 0.3f, 0.1f)));
+    REQUIRE(rf_solve_body(&m, &take, 7, "kinect", NULL) == 0);
+    fk_error(&m, truth, hand, 4, &mean, &worst);
+    printf("  elbow 30 cm off in 1 of 10 samples: hand joints mean %.1f mm, largest %.1f mm\n",
+           mean * 1e3, (double)worst * 1e3);
+    /* Bone by bone: 1.5 mm, largest 25 mm (the elbow is followed). */
+    CHECK(mean < 0.001);
+    CHECK(worst < 0.018f);
+    rf_motion_dispose(&m);
+    rf_take_dispose(&take);
+}
+
 static float twist_angle(rf_quat q, rf_vec3 axis)
 {
     return 2.0f * atan2f(q.x * axis.x + q.y * axis.y + q.z * axis.z, q.w);
@@ -717,6 +809,7 @@ int main(void)
 {
     RUN(test_rigs);
     RUN(test_rest_robust);
+    RUN(test_fit);
     RUN(test_hold_and_flag);
     RUN(test_twist_free);
     RUN(test_sensor_twist);

@@ -146,9 +146,13 @@ static void capture(const char *name)
                    off.mean * 1e3, off.p95 * 1e3, live.n, twisted, angle * 180.0 / RF_PI);
             CHECK(angle * 180.0 / RF_PI < 5.0);
             CHECK(live.n > 1000);
-            CHECK(live.mean < 0.02);
-            CHECK(live.p95 < 0.05);
-            CHECK(live.mean < off.mean * 1.5 + 0.002);
+            /* The fit (issue 13): on Ges01 the whole take is at 7.4-9.7 mm
+             * mean, 21-26 mm p95 (no alignment), the live solve within
+             * 0.3 cm of it (0.6 mm here). */
+            CHECK(off.mean < 0.0115);
+            CHECK(live.mean < 0.012);
+            CHECK(live.p95 < 0.033);
+            CHECK(live.mean < off.mean + 0.002);
             CHECK(twisted > take.count * 5);
         }
     }

@@ -40,7 +40,8 @@
  *     the clavicles included): damped Gauss-Newton on the distance of FK
  *     to the captured joints with constant bone lengths, tracked joints
  *     weighted 1, inferred 0.02, filled ones a quarter, and a robust
- *     (Huber, 3 cm) loss so that one wrong joint does not drag its chain.
+ *     (Cauchy, 5 cm) loss so that one wrong joint does not drag its chain;
+ *     the previous sample's fit is the start instead where it fits better.
  *     What the joints do not see (the twist of a straight limb) and bones
  *     held over lost joints stay as the initial guess has them. Not on
  *     the calibrated path below, nor for custom takes.

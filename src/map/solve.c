@@ -771,10 +771,17 @@ static int rig_builtin(rf_rig *rig, const char *name)
 #define FIT_W_INFERRED 0.02f
 #define FIT_W_FILLED   0.25f
 #define FIT_ITERATIONS 2
+/* The previous sample's fit is a candidate start up to this gap. */
+#define FIT_WARM_GAP_US 200000
 
 /* The direction-based poses of samples fit_from.. refined by the fit. */
-static void fit_samples(rf_motion *m, const rf__body_samples *s, size_t fit_from)
+static void fit_samples(rf_motion *m, const rf__body_samples *s, size_t fit_from,
+                        const rf_pose *prev)
 {
+    rf_pose last;
+    int have_last = prev != NULL;
+    if (prev)
+        last = *prev;
     rf__fit_model fm;
     if (!rf__fit_init(&fm, &m->rig))
         return;
@@ -793,7 +800,10 @@ static void fit_samples(rf_motion *m, const rf__body_samples *s, size_t fit_from
         }
         rf_pose pose;
         rf_motion_pose(m, f, &pose);
-        rf__fit_pose(&fm, &pose, target, weight, FIT_ITERATIONS);
+        int warm = have_last && f > 0 && s->t[f] - s->t[f - 1] <= FIT_WARM_GAP_US;
+        rf__fit_pose(&fm, &pose, target, weight, FIT_ITERATIONS, warm ? &last : NULL);
+        last = pose;
+        have_last = 1;
         m->root[f] = pose.root;
         memcpy(m->local + f * bc, pose.local, bc * sizeof *pose.local);
     }
@@ -802,11 +812,11 @@ static void fit_samples(rf_motion *m, const rf__body_samples *s, size_t fit_from
 int rf_solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const char *rig_name,
                   const rf_solve_options *opt)
 {
-    return rf__solve_body(out, take, body_id, rig_name, opt, 0);
+    return rf__solve_body(out, take, body_id, rig_name, opt, 0, NULL);
 }
 
 int rf__solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const char *rig_name,
-                   const rf_solve_options *opt, size_t fit_from)
+                   const rf_solve_options *opt, size_t fit_from, const rf_pose *prev)
 {
     rf_solve_options defaults;
     rf__body_samples s;
@@ -928,7 +938,7 @@ int rf__solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const 
     for (size_t f = 0; f < n; f++)
         m.root[f] = rf_vec3_sub(sv.root[f], m.rig.bones[0].offset);
     if (kinect && !opt->calibration)
-        fit_samples(&m, &s, fit_from);
+        fit_samples(&m, &s, fit_from, prev);
     *out = m;
     memset(&m, 0, sizeof m);
 done:

@@ -8,8 +8,10 @@
  * origin, applied as local_b <- exp(W_parent^-1 w_b) local_b). Residuals:
  * FK(joint k) - captured(k) for every Kinect joint k at a bone's origin,
  * weighted by the caller (tracking state, filled flag). The loss is
- * robust (Huber, scale FIT_HUBER_M): beyond it a joint pulls with a
- * constant force, so one wrong joint does not drag its chain.
+ * robust (Cauchy, scale FIT_SCALE_M): a joint far beyond the scale pulls
+ * less the further off it is, so one wrong joint does not drag its chain
+ * (a Huber loss, whose pull stays constant, let a tracked elbow 30 cm off
+ * drag the hand further than the direction solve alone did).
  *
  * The method. Gauss-Newton from the direction-based solve (the initial
  * guess: it carries the twists from the sensor and the neighbours, the
@@ -28,8 +30,8 @@
 #include "reflecta/solve.h"
 #include "solve_priv.h"
 
-/* Huber scale of the loss, metres. */
-#define FIT_HUBER_M 0.03
+/* Scale of the Cauchy loss, metres. */
+#define FIT_SCALE_M 0.05
 /* Damping of every rotation (m^2 per rad^2): a lever of 3 cm. */
 #define FIT_DAMP_M2 1e-3
 /* A bone the direction solve held or interpolated (its joints lost)
@@ -184,9 +186,54 @@ static void add_block(double *h, int stride, int r, int c, const double m[9], do
             h[(r + i) * stride + c + j] += w * (tr ? m[j * 3 + i] : m[i * 3 + j]);
 }
 
-double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *target,
-                    const float *weight, int iterations)
+/* The Cauchy loss of a joint e metres off, and its IRLS weight. */
+static double rho(double e)
 {
+    return 0.5 * FIT_SCALE_M * FIT_SCALE_M * log(1.0 + e * e / (FIT_SCALE_M * FIT_SCALE_M));
+}
+
+static double irls(double e)
+{
+    return 1.0 / (1.0 + e * e / (FIT_SCALE_M * FIT_SCALE_M));
+}
+
+/* The robust loss of pose. */
+static double fit_cost(const rf__fit_model *fm, const rf_pose *pose, const rf_vec3 *target,
+                       const float *weight)
+{
+    rf_vec3 pos[RF_MAX_JOINTS];
+    rf_quat wrot[RF_MAX_JOINTS];
+    double cost = 0.0;
+    fit_fk(fm, pose, pos, wrot);
+    for (int i = 0; i < fm->nt; i++) {
+        int k = fm->tjoint[i];
+        double w = weight[k];
+        if (!(w > 0.0))
+            continue;
+        double e = (double)rf_vec3_distance(pos[fm->tbone[i]], target[k]);
+        cost += w * rho(e);
+    }
+    return cost;
+}
+
+double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *target,
+                    const float *weight, int iterations, const rf_pose *prev)
+{
+    /* The warm start: the previous sample's fit, with the bones this
+     * sample's guess holds taken from the guess, where it fits better. */
+    if (prev && fm->np > 0) {
+        rf_pose warm = *pose;
+        warm.root = prev->root;
+        for (int q = 0; q < fm->np; q++) {
+            int b = fm->pbone[q];
+            if (!(pose->flags[b] & RF_JOINT_FILLED))
+                warm.local[b] = prev->local[b];
+        }
+        if (fit_cost(fm, &warm, target, weight) < fit_cost(fm, pose, target, weight)) {
+            memcpy(pose->local, warm.local, sizeof pose->local);
+            pose->root = warm.root;
+        }
+    }
     enum { S = RF__FIT_MAX_DIM };
     static _Thread_local double h[S * S];
     double g[S];
@@ -213,9 +260,8 @@ double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *targe
             rf_vec3 p = pos[fm->tbone[i]];
             double r[3] = {p.x - target[k].x, p.y - target[k].y, p.z - target[k].z};
             double e = sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
-            cost += w * (e <= FIT_HUBER_M ? 0.5 * e * e : FIT_HUBER_M * (e - 0.5 * FIT_HUBER_M));
-            if (e > FIT_HUBER_M)
-                w *= FIT_HUBER_M / e;
+            cost += w * rho(e);
+            w *= irls(e);
             used++;
             /* Lever arms from the ancestors' origins, and their rows. */
             double u[RF__FIT_MAX_DEPTH][3];

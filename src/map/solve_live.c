@@ -30,6 +30,8 @@ struct rf_live_solver {
     rf_rig rig;
     uint64_t body;
     int64_t last_t;
+    rf_pose prev; /* the last output (have_prev) */
+    int have_prev;
 };
 
 static void live_clear(rf_live_solver *ls)
@@ -40,6 +42,7 @@ static void live_clear(rf_live_solver *ls)
     ls->body = 0;
     ls->scale = 1.0f;
     ls->have_offset = 0;
+    ls->have_prev = 0;
     rf_rig_template_joints(ls->rest);
 }
 
@@ -121,7 +124,7 @@ static int live_rest(rf_live_solver *ls, const rf_frame *sample)
     opt.rest_scale = ls->scale;
     opt.twist_offset = NULL;
     rf_motion m;
-    if ((err = rf__solve_body(&m, &ls->history, ls->body, ls->rig_name, &opt, SIZE_MAX)) < 0)
+    if ((err = rf__solve_body(&m, &ls->history, ls->body, ls->rig_name, &opt, SIZE_MAX, NULL)) < 0)
         return err;
     memcpy(ls->twist_offset, m.twist_offset, sizeof ls->twist_offset);
     ls->have_offset = 1;
@@ -163,10 +166,14 @@ int rf_live_solver_update(rf_live_solver *ls, const rf_frame *frame, uint64_t bo
     opt.rest_scale = ls->scale;
     opt.twist_offset = ls->have_offset ? ls->twist_offset : NULL;
     rf_motion m;
-    if ((err = rf__solve_body(&m, &ls->window, ls->body, ls->rig_name, &opt,
-                              ls->window.count - 1)) < 0)
+    /* The warm start: the last output, while the window goes on. */
+    const rf_pose *prev = ls->have_prev && ls->window.count > 1 ? &ls->prev : NULL;
+    if ((err = rf__solve_body(&m, &ls->window, ls->body, ls->rig_name, &opt, ls->window.count - 1,
+                              prev)) < 0)
         return err;
     rf_motion_pose(&m, m.count - 1, pose);
+    ls->prev = *pose;
+    ls->have_prev = 1;
     ls->rig = m.rig;
     rf_motion_dispose(&m);
     return 1;

@@ -31,9 +31,10 @@ void rf__samples_free(rf__body_samples *s);
 int rf__rest_from_samples(rf_vec3 rest[RF_KJ_COUNT], float *scale, const rf__body_samples *s);
 
 /* rf_solve_body, with the fit (solve_fit.c) refining only the samples
- * from fit_from on (the live solve needs the newest one). */
+ * from fit_from on (the live solve needs the newest one); prev, if not
+ * NULL, is the fitted pose of the sample before fit_from (the warm start). */
 int rf__solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const char *rig_name,
-                   const rf_solve_options *opt, size_t fit_from);
+                   const rf_solve_options *opt, size_t fit_from, const rf_pose *prev);
 
 /* ---- the fit (solve_fit.c) ---- */
 
@@ -70,11 +71,13 @@ int rf__fit_init(rf__fit_model *fm, const rf_rig *rig);
  * Refines pose (the initial guess, changed in place) so that FK of the
  * rig's bones at Kinect joints lands on target[joint] (export frame),
  * each joint weighted by weight[joint] (0: not compared), with a few
- * damped Gauss-Newton iterations of a robust (Huber) loss. Returns the
- * loss before the last iteration's step.
+ * damped Gauss-Newton iterations of a robust (Cauchy) loss. prev, if not
+ * NULL, is the previous sample's fit: it is the start instead where it
+ * fits better (bones pose holds keep pose's rotation). Returns the loss
+ * before the last iteration's step.
  */
 double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *target,
-                    const float *weight, int iterations);
+                    const float *weight, int iterations, const rf_pose *prev);
 
 /* Tracked (level 0), or at least inferred (level 1). */
 static inline int rf__joint_ok(const rf_joint *j, int level)
