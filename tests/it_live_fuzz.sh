@@ -36,7 +36,7 @@ check $? "the healthy client got every frame in order"
 frames=$("$RF_BIN" info "$d/a.mocap" | sed -n 's/^frames: *\([0-9]*\).*/\1/p')
 [ "${frames:-0}" -ge 179 ] && [ "${frames:-0}" -le 181 ]
 check $? "the recording kept every frame ($frames)"
-grep -q "refused recording path" "$d/a.log"
+grep -q "refused recording name" "$d/a.log"
 check $? "hostile recording paths were refused"
 [ ! -e "$d/escape.mocap" ] && [ ! -e "$RF_TMP/escape.mocap" ] && [ -z "$(ls -A "$d/rec")" ]
 check $? "no file was created outside the recording directory"

@@ -106,7 +106,7 @@ EOF
 check $? "rendered images are written to --frames-out"
 
 # Recording by client control and by keys.
-"$RF_BIN" serve --listen "unix:$d/ctl.sock" --record-dir "$d" --timeout 30 --duration 4 \
+"$RF_BIN" serve --listen "unix:$d/ctl.sock" --record-dir "$d" --timeout 40 --duration 10 \
     --no-keys </dev/null 2>"$d/ctl.log" &
 srv=$!
 live_pids+=("$srv")

@@ -480,15 +480,18 @@ static int cmd_fuzz_stream(int argc, char **argv)
             memset(buf + 4 + RF_IMAGE_HEADER_SIZE, 0x55, 100);
             break;
         }
-        case 5: { /* controls with hostile paths, then a stop and a toggle */
-            const char *paths[] = {"../../escape.mocap", "/etc/passwd", ".hidden", ""};
-            for (int k = 0; k < 4; k++) {
+        case 5: { /* a Hello, then controls with hostile paths and a mark */
+            const char *paths[] = {"../../escape.mocap", "/etc/passwd", ".hidden", "a\\b", ""};
+            for (int k = -1; k < 5; k++) {
                 rf_message m;
                 uint8_t *data;
                 size_t len;
-                rf_message_init(&m, RF_MSG_CONTROL);
-                m.control.type = k == 3 ? RF_CONTROL_MARK : RF_CONTROL_START;
-                snprintf(m.control.path, sizeof m.control.path, "%s", paths[k]);
+                rf_message_init(&m, k < 0 ? RF_MSG_HELLO : RF_MSG_CONTROL);
+                m.control.type = k == 4 ? RF_CONTROL_MARK : RF_CONTROL_START;
+                if (k < 0)
+                    snprintf(m.hello.role, sizeof m.hello.role, "fuzz");
+                else
+                    snprintf(m.control.path, sizeof m.control.path, "%s", paths[k]);
                 if (rf_protocol_encode(&data, &len, 0, &m, NULL, NULL) == 0) {
                     if (n + len <= sizeof buf) {
                         memcpy(buf + n, data, len);

@@ -21,7 +21,8 @@ RF_BEGIN_DECL
 typedef struct rf_client rf_client;
 
 typedef struct {
-    const char *token; /* the server's shared token (tcp with --token) */
+    const char *token; /* the server's token (tcp with --token; controls); NULL: the one a
+                          server of this user wrote for the address (docs/security.md) */
     const char *role;  /* what this client is ("tap", "viewer"), shown in the server's log */
     int timeout_ms;    /* connecting and waiting for the server's Hello (default 3000) */
 } rf_client_options;

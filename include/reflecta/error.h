@@ -86,4 +86,12 @@ RF_EXTERN char *rf_error_format(char *buf, size_t size);
 
 RF_END_DECL
 
+/*
+ * Copies text for a terminal, a log line or a text file: control
+ * characters (C0, DEL, and C1 as UTF-8) become \xNN, a backslash \\,
+ * so no byte from a peer can move the cursor or split a line. Truncated
+ * to fit dst (always terminated). Returns dst.
+ */
+RF_EXTERN char *rf_text_escape(char *dst, size_t cap, const char *src);
+
 #endif

@@ -17,6 +17,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #include "reflecta/common.h"
 #include "reflecta/take.h"
@@ -139,9 +140,20 @@ RF_EXTERN void rf_write_options_init(rf_write_options *opt);
 /*
  * Opens path for writing a take with the given metadata; fmt
  * RF_FMT_UNKNOWN takes the format from the extension. opt may be NULL.
+ * The output goes to a new temporary file beside path (created with
+ * O_CREAT|O_EXCL, a random name within NAME_MAX), renamed over path on
+ * success; RF_WRITE_IN_PLACE writes path itself, never through a
+ * symbolic link.
  */
 RF_EXTERN int rf_writer_open(rf_writer **out, const char *path, rf_format fmt,
                              const rf_take_meta *meta, const rf_write_options *opt);
+/*
+ * The same on a stream the caller opened (openat with O_EXCL|O_NOFOLLOW,
+ * say), written in place; path names it in messages and gives the format.
+ * The writer owns fp from the call on, also on failure.
+ */
+RF_EXTERN int rf_writer_open_stream(rf_writer **out, FILE *fp, const char *path, rf_format fmt,
+                                    const rf_take_meta *meta, const rf_write_options *opt);
 /* Appends one frame (time-ordered). */
 RF_EXTERN int rf_writer_write(rf_writer *writer, const rf_frame *frame);
 /* Finishes the file (rename into place) and frees writer, even on failure. */

@@ -38,7 +38,10 @@ typedef struct rf_server rf_server;
 typedef struct {
     const char *listen;      /* address (transport.h); NULL: the default; "none": no clients */
     int allow_remote;        /* permit a non-loopback tcp address (needs token) */
-    const char *token;       /* when set, every tcp client must send it in its Hello */
+    const char *token;       /* when set, every tcp client must send it in its Hello; it is
+                                also the control token (NULL: one is made and written to
+                                a 0600 file of the runtime dir, docs/security.md) */
+    int overwrite;           /* record_path may replace an existing file */
     size_t queue;            /* per-client queue, in messages (default 64, at least 2) */
     const char *record_path; /* record from the first frame */
     const char *record_dir;  /* directory for recordings a client names (default ".") */
@@ -78,10 +81,15 @@ typedef struct {
     uint64_t recordings;    /* recordings started */
     uint64_t clients_total; /* clients accepted */
     uint64_t clients_now;
-    uint64_t dropped;       /* messages dropped for slow clients, all clients */
-    uint64_t bad_input;     /* malformed records from clients */
-    uint64_t source_errors; /* source failures (each reported) */
-    uint64_t images;        /* rendered images received */
+    uint64_t dropped;          /* messages dropped for slow clients, all clients */
+    uint64_t bad_input;        /* malformed records from clients */
+    uint64_t refused_records;  /* records over their limit (the client is closed) */
+    uint64_t refused_controls; /* controls without a credential */
+    uint64_t refused_clients;  /* connections refused: every slot taken */
+    uint64_t over_budget;      /* clients closed: the input buffers' budget was spent */
+    uint64_t preauth_timeouts; /* clients closed: no Hello (or token) within 2 s */
+    uint64_t source_errors;    /* source failures (each reported) */
+    uint64_t images;           /* rendered images received */
     uint64_t image_bytes;
     uint64_t images_written;   /* images written to frames_out */
     uint64_t images_dropped;   /* images not written (writer busy, size change) */

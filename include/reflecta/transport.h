@@ -49,6 +49,7 @@ typedef struct {
     int is_socket; /* send() with MSG_NOSIGNAL works */
     int shared_in; /* in_fd belongs to the listener (fifo): do not close it */
     int remote;    /* peer is not on this machine (tcp from a non-loopback address) */
+    long peer_uid; /* unix: the peer's user id (SO_PEERCRED); -1 unknown (tcp, fifo) */
     char peer[64]; /* "unix", "fifo", "127.0.0.1:53412" */
 } rf_conn;
 
@@ -57,7 +58,9 @@ typedef struct rf_listener rf_listener;
 /*
  * Listens on addr. A tcp address that is not loopback is refused with
  * RF_EINVAL unless allow_remote. A unix socket path left by a dead server
- * is replaced; a live one gives RF_EIO ("another server is listening").
+ * (a socket that refuses connections) is replaced; a live one gives RF_EIO
+ * ("another server is listening"), and so does anything that is not a
+ * socket, which is never removed.
  * On success *out owns the socket (or the FIFOs, created here).
  */
 RF_EXTERN int rf_listener_open(rf_listener **out, const rf_addr *addr, int allow_remote);

@@ -31,7 +31,9 @@ void cmd_record_help(void)
            "kinect-osc:PORT, vmc:PORT).\n\n"
            "options:\n"
            "  --source SPEC       the source (default synthetic)\n"
-           "  -o, --output FILE   the take (.mocap; .csv and .json work too)\n"
+           "  -o, --output FILE   the take (.mocap; .csv and .json work too); an existing\n"
+           "                      file is refused\n"
+           "  --overwrite         replace an existing FILE\n"
            "  --duration S        stop after S seconds of source time\n"
            "  --frames N          stop after N frames\n"
            "  --idle-stop S       stop when the source has been silent S seconds\n"
@@ -70,6 +72,10 @@ int cmd_record(int argc, char **argv)
         const char *next = i + 1 < argc ? argv[i + 1] : NULL;
         if (strcmp(a, "-q") == 0 || strcmp(a, "--quiet") == 0) {
             opt.log = NULL;
+            continue;
+        }
+        if (strcmp(a, "--overwrite") == 0) {
+            opt.overwrite = 1;
             continue;
         }
         if (a[0] != '-') {

@@ -57,10 +57,13 @@ static void tap_other(const rf_message *m)
 {
     static const char *const types[] = {"Viseme",   "VoiceCommand", "KinectBody", "KinectFace",
                                         "KeyPress", "KeyDown",      "KeyUp",      "MouseMove"};
+    char word[300];
     if (m->legacy_type == 0)
         printf("viseme %d %s\n", m->viseme, rf_viseme_name(m->viseme));
     else if (m->legacy_type == 1)
-        printf("voice %s\n", m->voice_command[0] ? m->voice_command : "(empty)");
+        printf("voice %s\n", m->voice_command[0]
+                                 ? rf_text_escape(word, sizeof word, m->voice_command)
+                                 : "(empty)");
     else if (m->legacy_type >= 0 && m->legacy_type < 8)
         printf("command %s\n", types[m->legacy_type]);
     else
@@ -81,7 +84,9 @@ static void tap_frame(const rf_client_event *ev, const rf_take_meta *meta, doubl
                body->hand_state[RF_RIGHT]);
         for (size_t j = 0; j < meta->joint_count; j++) {
             const rf_joint *jt = &body->joints[j];
-            printf("    %-16s %d % .4f % .4f % .4f", meta->joint_names[j], jt->state,
+            char jn[200];
+            printf("    %-16s %d % .4f % .4f % .4f",
+                   rf_text_escape(jn, sizeof jn, meta->joint_names[j]), jt->state,
                    (double)jt->pos.x, (double)jt->pos.y, (double)jt->pos.z);
             if (jt->flags & RF_JOINT_HAS_ROT)
                 printf("  q % .4f % .4f % .4f % .4f", (double)jt->rot.x, (double)jt->rot.y,
@@ -149,10 +154,13 @@ int cmd_tap(int argc, char **argv)
         return cli_fail_last();
     const rf_hello *h = rf_client_server_hello(c);
     const rf_take_meta *meta = rf_client_meta(c);
-    if (!summary_only)
+    if (!summary_only) {
+        char sw[300], src[1100];
         printf("connected: %s, protocol %u, source '%s', %zu joints, %zu face channels, %g fps\n",
-               h->software, h->version, h->source, meta->joint_count, meta->face_channel_count,
-               (double)meta->nominal_fps);
+               rf_text_escape(sw, sizeof sw, h->software), h->version,
+               rf_text_escape(src, sizeof src, h->source), meta->joint_count,
+               meta->face_channel_count, (double)meta->nominal_fps);
+    }
     if (control >= 0) {
         if (rf_client_control(c, (rf_control_type)control, arg) < 0) {
             rf_client_free(c);
@@ -205,10 +213,15 @@ int cmd_tap(int argc, char **argv)
         } else if (ev.msg.kind == RF_MSG_RECORD && !summary_only) {
             static const char *const names[] = {"started", "stopped", "mark", "failed"};
             const rf_record_event *r = &ev.msg.record;
+            /* What a server or another client wrote, escaped for the terminal. */
+            char path[1100], label[600], text[1100];
+            rf_text_escape(path, sizeof path, r->path);
+            rf_text_escape(label, sizeof label, r->label);
+            rf_text_escape(text, sizeof text, r->text);
             printf("record %s %s frames=%llu t=%.3f%s%s%s%s\n",
-                   (unsigned)r->type < 4 ? names[r->type] : "?", r->path,
-                   (unsigned long long)r->frames, (double)r->t_us / 1e6, r->label[0] ? " " : "",
-                   r->label, r->text[0] ? " " : "", r->text);
+                   (unsigned)r->type < 4 ? names[r->type] : "?", path,
+                   (unsigned long long)r->frames, (double)r->t_us / 1e6, label[0] ? " " : "", label,
+                   text[0] ? " " : "", text);
         }
         fflush(stdout);
     }

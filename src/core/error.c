@@ -78,3 +78,33 @@ char *rf_error_format(char *buf, size_t size)
         snprintf(buf, size, "%s", msg);
     return buf;
 }
+
+char *rf_text_escape(char *dst, size_t cap, const char *src)
+{
+    size_t o = 0;
+    if (!cap)
+        return dst;
+    for (const unsigned char *p = (const unsigned char *)(src ? src : ""); *p; p++) {
+        char esc[8];
+        size_t n;
+        int c1 = p[0] == 0xc2 && p[1] >= 0x80 && p[1] <= 0x9f;
+        if (*p < 0x20 || *p == 0x7f || c1) {
+            unsigned v = c1 ? p[1] : *p;
+            snprintf(esc, sizeof esc, "\\x%02x", v);
+            n = 4;
+            p += c1;
+        } else if (*p == '\\') {
+            memcpy(esc, "\\\\", 2);
+            n = 2;
+        } else {
+            esc[0] = (char)*p;
+            n = 1;
+        }
+        if (o + n >= cap)
+            break;
+        memcpy(dst + o, esc, n);
+        o += n;
+    }
+    dst[o] = '\0';
+    return dst;
+}

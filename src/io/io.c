@@ -1,11 +1,16 @@
 /*
  * io.c - format dispatch for rf_reader and rf_writer, temporary-file
- * writing with rename on success.
+ * writing with rename on success (a new O_EXCL file beside the target:
+ * a link planted there is never followed).
  */
 #include <errno.h>
+#include <fcntl.h>
+#include <limits.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <sys/random.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "io_impl.h"
@@ -251,8 +256,51 @@ static writer_opener writer_for(rf_format fmt, const rf_write_options *opt)
     }
 }
 
-int rf_writer_open(rf_writer **out, const char *path, rf_format fmt, const rf_take_meta *meta,
-                   const rf_write_options *opt)
+/* A new temporary file beside path: ".NAME.XXXXXX" in path's directory,
+ * NAME cut so the whole stays within NAME_MAX, created O_EXCL (never an
+ * existing file or a planted link), mode 0666 less the umask. */
+static FILE *open_temp(const char *path, char *tmp, size_t cap)
+{
+    const char *slash = strrchr(path, '/');
+    size_t dirlen = slash ? (size_t)(slash - path + 1) : 0;
+    const char *base = path + dirlen;
+    size_t blen = strlen(base);
+    const size_t room = NAME_MAX - 8; /* the dot, ".XXXXXX" */
+    if (blen > room)
+        blen = room;
+    if (dirlen + blen + 9 >= cap) {
+        errno = ENAMETOOLONG;
+        return NULL;
+    }
+    for (int tries = 0; tries < 64; tries++) {
+        unsigned char r[6];
+        if (getrandom(r, sizeof r, 0) != (ssize_t)sizeof r)
+            for (size_t i = 0; i < sizeof r; i++)
+                r[i] = (unsigned char)(rand() ^ (getpid() >> (i % 3)));
+        static const char digits[] =
+            "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_";
+        char sfx[7];
+        for (size_t i = 0; i < 6; i++)
+            sfx[i] = digits[r[i] & 63];
+        sfx[6] = '\0';
+        snprintf(tmp, cap, "%.*s.%.*s.%s", (int)dirlen, path, (int)blen, base, sfx);
+        int fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);
+        if (fd >= 0) {
+            FILE *fp = fdopen(fd, "wb");
+            if (!fp) {
+                close(fd);
+                unlink(tmp);
+            }
+            return fp;
+        }
+        if (errno != EEXIST)
+            return NULL;
+    }
+    return NULL;
+}
+
+static int writer_start(rf_writer **out, FILE *fp, const char *path, rf_format fmt,
+                        const rf_take_meta *meta, const rf_write_options *opt, int in_place)
 {
     rf_write_options defaults;
     int err;
@@ -263,26 +311,46 @@ int rf_writer_open(rf_writer **out, const char *path, rf_format fmt, const rf_ta
     if (fmt == RF_FMT_UNKNOWN)
         fmt = rf_format_from_path(path);
     writer_opener open_fn = writer_for(fmt, opt);
-    if (!open_fn)
+    if (!open_fn) {
+        if (fp)
+            fclose(fp);
         return rf_error_set(RF_EFORMAT, path, 0, 0, "cannot write %s files (by extension)",
                             rf_format_name(fmt));
-    if (strlen(path) + 32 >= sizeof((rf_writer *)0)->path)
+    }
+    if (strlen(path) + 16 >= sizeof((rf_writer *)0)->path) {
+        if (fp)
+            fclose(fp);
         return rf_error_set(RF_EINVAL, path, 0, 0, "path too long");
+    }
     rf_writer *w = calloc(1, sizeof *w);
-    if (!w)
+    if (!w) {
+        if (fp)
+            fclose(fp);
         return rf_error_set(RF_ENOMEM, path, 0, 0, "out of memory");
+    }
     w->format = fmt;
     w->meta = *meta;
     w->opt = *opt;
     snprintf(w->path, sizeof w->path, "%s", path);
-    const char *target = path;
-    if (!(opt->flags & RF_WRITE_IN_PLACE)) {
-        snprintf(w->tmp_path, sizeof w->tmp_path, "%s.tmp%ld", path, (long)getpid());
-        target = w->tmp_path;
+    if (!fp && in_place) {
+        int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_NOFOLLOW | O_CLOEXEC, 0666);
+        fp = fd >= 0 ? fdopen(fd, "wb") : NULL;
+        if (fd >= 0 && !fp)
+            close(fd);
+    } else if (!fp) {
+        fp = open_temp(path, w->tmp_path, sizeof w->tmp_path);
+        if (!fp)
+            w->tmp_path[0] = '\0';
     }
-    w->fp = fopen(target, "wb");
+    w->fp = fp;
     if (!w->fp) {
-        err = rf_error_set(RF_EIO, path, 0, 0, "cannot create: %s", strerror(errno));
+        int e = errno;
+        struct stat st;
+        err = rf_error_set(RF_EIO, path, 0, 0, "cannot create: %s",
+                           e == EISDIR || (stat(path, &st) == 0 && S_ISDIR(st.st_mode))
+                               ? "is a directory"
+                           : e == ELOOP ? "is a symbolic link (not followed)"
+                                        : strerror(e));
         free(w);
         return err;
     }
@@ -292,6 +360,21 @@ int rf_writer_open(rf_writer **out, const char *path, rf_format fmt, const rf_ta
     }
     *out = w;
     return 0;
+}
+
+int rf_writer_open(rf_writer **out, const char *path, rf_format fmt, const rf_take_meta *meta,
+                   const rf_write_options *opt)
+{
+    return writer_start(out, NULL, path, fmt, meta, opt,
+                        opt && (opt->flags & RF_WRITE_IN_PLACE) != 0);
+}
+
+int rf_writer_open_stream(rf_writer **out, FILE *fp, const char *path, rf_format fmt,
+                          const rf_take_meta *meta, const rf_write_options *opt)
+{
+    if (!fp)
+        return rf_error_set(RF_EINVAL, path, 0, 0, "no stream");
+    return writer_start(out, fp, path, fmt, meta, opt, 1);
 }
 
 int rf_writer_write(rf_writer *writer, const rf_frame *frame)

@@ -19,6 +19,8 @@
 #include "reflecta/transport.h"
 #include "reflecta/version.h"
 
+#include "token.h"
+
 struct rf_client {
     rf_conn conn;
     rf_addr addr;
@@ -261,7 +263,13 @@ int rf_client_connect(rf_client **out, const char *addr, const rf_client_options
     rf_message hello;
     rf_message_init(&hello, RF_MSG_HELLO);
     snprintf(hello.hello.software, sizeof hello.hello.software, "reflecta " RF_VERSION_STRING);
-    snprintf(hello.hello.token, sizeof hello.hello.token, "%s", opt->token ? opt->token : "");
+    /* No token given: the one a server of this user wrote for this address. */
+    char found[128] = "", atext[300];
+    if ((!opt->token || !*opt->token) &&
+        rf__token_find(rf_addr_format(&c->addr, atext, sizeof atext), found, sizeof found) < 1)
+        found[0] = '\0';
+    snprintf(hello.hello.token, sizeof hello.hello.token, "%s",
+             opt->token && *opt->token ? opt->token : found);
     snprintf(hello.hello.role, sizeof hello.hello.role, "%s", opt->role ? opt->role : "");
     if ((err = send_message(c, &hello)) < 0)
         goto fail;

@@ -21,6 +21,7 @@
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -34,6 +35,7 @@
 #include "reflecta/vmc_out.h"
 
 #include "server_impl.h"
+#include "token.h"
 
 /* ---- logging ---- */
 
@@ -371,6 +373,27 @@ static void window_pump(rf_server *s)
  * create, run, free
  * ================================================================ */
 
+/* The control token: --token's, or a random one written to a 0600 file of
+ * the runtime dir, where clients of the same user find it (token.h). */
+static void setup_token(rf_server *s)
+{
+    if (s->opt.token && *s->opt.token) {
+        snprintf(s->token, sizeof s->token, "%s", s->opt.token);
+        return;
+    }
+    char path[600];
+    if (rf__token_generate(s->token, sizeof s->token) < 0 ||
+        rf__token_path(path, sizeof path, s->addr_text) < 0 ||
+        rf__token_write(path, s->token) < 0) {
+        s->token[0] = '\0';
+        rf__server_log_error(s, "no control token (controls only from unix sockets of this user)");
+        return;
+    }
+    snprintf(s->token_file, sizeof s->token_file, "%s", path);
+    rf__server_log(
+        s, "control token written to %s (clients of this user read it; --token sets one)", path);
+}
+
 int rf_server_create(rf_server **out, const char *source_spec, const rf_server_options *opt)
 {
     int err = 0;
@@ -386,6 +409,16 @@ int rf_server_create(rf_server **out, const char *source_spec, const rf_server_o
     if (s->opt.retry_s <= 0)
         s->opt.retry_s = 2.0;
     s->wake[0] = s->wake[1] = -1;
+    s->rec_dirfd = -1;
+    s->image_max_pixels = IMAGE_MAX_PIXELS;
+    /* A take is never overwritten unless asked (and O_EXCL makes sure). */
+    struct stat rst;
+    if (s->opt.record_path && !s->opt.overwrite && lstat(s->opt.record_path, &rst) == 0) {
+        err = rf_error_set(RF_EIO, s->opt.record_path, 0, 0,
+                           "%s (a take is never overwritten; --overwrite replaces it)",
+                           S_ISDIR(rst.st_mode) ? "is a directory" : "exists");
+        goto fail;
+    }
     snprintf(s->source_spec, sizeof s->source_spec, "%s",
              source_spec && *source_spec ? source_spec : "synthetic");
     rf_take_meta_init_kinect(&s->meta);
@@ -408,6 +441,7 @@ int rf_server_create(rf_server **out, const char *source_spec, const rf_server_o
         if ((err = rf_listener_open(&s->listener, &s->addr, s->opt.allow_remote)) < 0)
             goto fail;
         rf_addr_format(&s->addr, s->addr_text, sizeof s->addr_text);
+        setup_token(s);
     } else {
         snprintf(s->addr_text, sizeof s->addr_text, "none");
     }
@@ -504,6 +538,16 @@ static void summary(rf_server *s)
         (unsigned long long)st.clients_total, (unsigned long long)st.dropped,
         (unsigned long long)st.bad_input, (unsigned long long)st.source_errors,
         (unsigned long long)st.vmc_bundles);
+    if (st.refused_records || st.refused_controls || st.refused_clients || st.over_budget ||
+        st.preauth_timeouts)
+        rf__server_log(
+            s,
+            "refused: %llu records over their limit, %llu controls without a credential, "
+            "%llu connections (slots full), %llu clients over the input budget, %llu "
+            "without a Hello in 2 s",
+            (unsigned long long)st.refused_records, (unsigned long long)st.refused_controls,
+            (unsigned long long)st.refused_clients, (unsigned long long)st.over_budget,
+            (unsigned long long)st.preauth_timeouts);
     if (s->vmc && rf_vmc_out_frames(s->vmc))
         rf__server_log(s, "VMC out: %llu frames in %llu bundles, the largest %zu bytes",
                        rf_vmc_out_frames(s->vmc), rf_vmc_out_count(s->vmc),
@@ -687,10 +731,7 @@ static void phase_keys(rf_server *s, const loop_poll *lp)
 static void phase_housekeeping(rf_server *s)
 {
     int64_t now = rf_mono_ns();
-    /* Unauthenticated clients get a few seconds. */
-    for (size_t i = 0; i < s->nclients; i++)
-        if (!s->clients[i]->authed && now - s->clients[i]->connected_ns > AUTH_TIMEOUT_NS)
-            rf__server_client_kill(s->clients[i], "no valid token");
+    rf__server_client_deadlines(s, now);
     rf__server_reap_clients(s);
     if (s->opt.timeout_s > 0 && (double)(now - s->start_ns) >= s->opt.timeout_s * 1e9) {
         rf__server_log(s, "timeout after %.1f s", s->opt.timeout_s);
@@ -795,6 +836,8 @@ void rf_server_free(rf_server *s)
     for (size_t i = 0; i < s->nclients; i++)
         rf__server_client_free(s->clients[i]);
     rf_listener_free(s->listener);
+    if (s->token_file[0])
+        unlink(s->token_file);
     close_source(s);
     rf_chain_free(s->chain);
     rf_vmc_out_free(s->vmc);

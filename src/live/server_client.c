@@ -11,6 +11,8 @@
  * rf__server_reap_clients, so no handler ever sees one vanish under it.
  */
 #include <errno.h>
+#include <stdarg.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
@@ -19,7 +21,6 @@
 #include "reflecta/protocol.h"
 #include "reflecta/server.h"
 #include "reflecta/transport.h"
-#include "reflecta/version.h"
 
 #include "server_impl.h"
 
@@ -156,6 +157,7 @@ static void client_drop(rf_server *s, size_t index, const char *why)
                    (unsigned long long)c->dropped);
     if (c->conn.shared_in && s->listener)
         rf_listener_release(s->listener);
+    s->input_bytes -= c->in_cap;
     rf__server_client_free(c);
     s->clients[index] = s->clients[--s->nclients];
     s->st.clients_now = s->nclients;
@@ -220,7 +222,7 @@ void rf__server_make_hello(rf_server *s)
 {
     rf_message m;
     rf_message_init(&m, RF_MSG_HELLO);
-    snprintf(m.hello.software, sizeof m.hello.software, "reflecta " RF_VERSION_STRING);
+    snprintf(m.hello.software, sizeof m.hello.software, "reflecta 0.1.0");
     snprintf(m.hello.source, sizeof m.hello.source, "%s", s->meta.source);
     m.hello.has_meta = 1;
     m.hello.meta = s->meta;
@@ -230,35 +232,81 @@ void rf__server_make_hello(rf_server *s)
 
 /* ================================================================
  * input from clients
+ *
+ * Until a client is ready (its Hello came, with the token when the stream
+ * needs one) it may send PREAUTH_BYTES in all, in PREAUTH_NS; after that
+ * a message may be CLIENT_MAX_MESSAGE long and an image exactly what its
+ * header says, within the server's image limit. The input buffer grows
+ * with the bytes that came, never with what a length word declares, and
+ * all clients' buffers together stay within INPUT_BUDGET.
  * ================================================================ */
 
-/* A client-chosen recording name: a plain file name, no directories. */
-static int plain_name(const char *p)
+/* Logs a refusal: the first ones, then one in a thousand (the rest are
+ * counted in the summary). */
+static void log_refusal(rf_server *s, uint64_t n, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+static void log_refusal(rf_server *s, uint64_t n, const char *fmt, ...)
 {
-    return p[0] && p[0] != '.' && !strchr(p, '/') && strlen(p) < 200;
+    if (n > 20 && n % 1000 != 0)
+        return;
+    char line[600];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(line, sizeof line, fmt, ap);
+    va_end(ap);
+    rf__server_log(s, "%s%s", line, n == 20 ? " (further refusals are counted)" : "");
 }
+
+/* A client-chosen take name: one plain file name. NULL, or why not. */
+static const char *bad_take_name(const char *p)
+{
+    if (!p[0])
+        return "empty";
+    if (p[0] == '.')
+        return "starts with a dot";
+    if (strlen(p) >= 200)
+        return "longer than 199 bytes";
+    for (const unsigned char *q = (const unsigned char *)p; *q; q++) {
+        if (*q == '/' || *q == '\\')
+            return "a separator ('/' or '\\'): a plain file name only";
+        if (*q < 0x20 || *q == 0x7f)
+            return "a control character";
+    }
+    return NULL;
+}
+
+static const char *const control_names[] = {"start", "stop", "mark", "toggle"};
 
 static void handle_control(rf_server *s, client *c, const rf_control *ctl)
 {
-    char path[4096];
-    const char *want = NULL;
+    const char *what = (unsigned)ctl->type < 4 ? control_names[ctl->type] : "an unknown control";
+    if (!c->control) {
+        s->st.refused_controls++;
+        log_refusal(s, s->st.refused_controls,
+                    "client %u (%s): refused %s: no credential (the token, or a unix socket of "
+                    "the same user)",
+                    c->id, c->conn.peer, what);
+        return;
+    }
+    const char *name = NULL;
     if ((ctl->type == RF_CONTROL_START || ctl->type == RF_CONTROL_TOGGLE) && ctl->path[0]) {
-        if (!plain_name(ctl->path)) {
-            rf__server_log(s, "client %u: refused recording path '%s' (a plain file name only)",
-                           c->id, ctl->path);
+        const char *why = bad_take_name(ctl->path);
+        if (why) {
+            char shown[300];
+            rf_text_escape(shown, sizeof shown, ctl->path);
+            rf__server_log(s, "client %u: refused recording name '%s': %s", c->id, shown, why);
+            if (!s->writer)
+                rf__server_record_failed(s, shown, why);
             return;
         }
-        snprintf(path, sizeof path, "%s/%s", s->opt.record_dir ? s->opt.record_dir : ".",
-                 ctl->path);
-        if (access(path, F_OK) == 0 && !s->writer) {
-            rf__server_log(s, "client %u: refused recording to '%s': the file exists", c->id, path);
-            return;
-        }
-        want = path;
+        name = ctl->path;
     }
     switch (ctl->type) {
     case RF_CONTROL_START:
-        rf_server_record_start(s, want);
+        rf__server_record_start_named(s, name);
         break;
     case RF_CONTROL_STOP:
         rf_server_record_stop(s);
@@ -267,7 +315,7 @@ static void handle_control(rf_server *s, client *c, const rf_control *ctl)
         if (s->writer)
             rf_server_record_stop(s);
         else
-            rf_server_record_start(s, want);
+            rf__server_record_start_named(s, name);
         break;
     case RF_CONTROL_MARK:
         rf_server_mark(s, ctl->label);
@@ -294,18 +342,18 @@ static void handle_message(rf_server *s, client *c, const uint8_t *data, size_t 
         return;
     }
     if (m.kind == RF_MSG_HELLO) {
-        snprintf(c->role, sizeof c->role, "%s", m.hello.role);
-        if (!c->authed) {
-            if (s->opt.token && token_equal(m.hello.token, s->opt.token)) {
-                c->authed = 1;
+        rf_text_escape(c->role, sizeof c->role, m.hello.role);
+        c->hello = 1;
+        if (s->token[0] && m.hello.token[0] && token_equal(m.hello.token, s->token)) {
+            if (!c->authed || !c->control)
                 rf__server_log(s, "client %u (%s) authenticated", c->id, c->conn.peer);
-            } else {
-                s->st.bad_input++;
-            }
+            c->authed = c->control = 1;
+        } else if (m.hello.token[0]) {
+            s->st.bad_input++;
         }
         return;
     }
-    if (!c->authed) {
+    if (!c->authed || !c->hello) {
         s->st.bad_input++;
         return;
     }
@@ -346,53 +394,158 @@ static void handle_image(rf_server *s, client *c, const uint8_t *data, size_t le
     }
 }
 
+static int client_ready(const client *c)
+{
+    return c->hello && c->authed;
+}
+
+/* Refuses the record the client announced. Always <0. */
+static int refuse_record(rf_server *s, client *c, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+static int refuse_record(rf_server *s, client *c, const char *fmt, ...)
+{
+    char why[200];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(why, sizeof why, fmt, ap);
+    va_end(ap);
+    s->st.bad_input++;
+    s->st.refused_records++;
+    log_refusal(s, s->st.refused_records, "client %u (%s): refused a record: %s", c->id,
+                c->conn.peer, why);
+    return rf_error_set(RF_EPARSE, c->conn.peer, 0, 0, "%s", why);
+}
+
+/* The longest the record starting at c->in may be, checked as soon as its
+ * length word (and an image's header) are in. 0 and *need, or <0. */
+static int check_record(rf_server *s, client *c, size_t *need)
+{
+    uint32_t word = rf_le32_get(c->in);
+    uint32_t len = word & ~RF_PROTOCOL_IMAGE_BIT;
+    int image = (word & RF_PROTOCOL_IMAGE_BIT) != 0;
+    if (!client_ready(c)) {
+        if (image)
+            return refuse_record(s, c, "an image before its Hello");
+        if (4 + (size_t)len > PREAUTH_BYTES)
+            return refuse_record(s, c, "%u bytes before its Hello (limit %u)", len,
+                                 (unsigned)PREAUTH_BYTES);
+    } else if (!image && len > CLIENT_MAX_MESSAGE) {
+        return refuse_record(s, c, "a message of %u bytes, larger than %u", len,
+                             (unsigned)CLIENT_MAX_MESSAGE);
+    } else if (image) {
+        uint64_t limit = (uint64_t)s->image_max_pixels * 4 + RF_IMAGE_HEADER_SIZE;
+        if (len > limit || len < RF_IMAGE_HEADER_SIZE)
+            return refuse_record(s, c, "an image record of %u bytes (limit %llu)", len,
+                                 (unsigned long long)limit);
+        if (c->in_len >= 4 + RF_IMAGE_HEADER_SIZE) {
+            /* The header must describe exactly the record announced. */
+            rf_image_header h;
+            if (rf_image_header_unpack(&h, c->in + 4, len) < 0) {
+                rf_error_clear();
+                return refuse_record(s, c,
+                                     "an image record of %u bytes whose header does not "
+                                     "describe it",
+                                     len);
+            }
+            if ((uint64_t)h.width * h.height > s->image_max_pixels)
+                return refuse_record(s, c, "a %ux%u image (limit %llu pixels)", h.width, h.height,
+                                     (unsigned long long)s->image_max_pixels);
+        }
+    }
+    *need = 4 + (size_t)len;
+    return 0;
+}
+
+/* Makes room for at least one more byte toward need, growing with what
+ * came, within the connection's and the server's budgets. 0 or <0. */
+static int grow_input(rf_server *s, client *c, size_t need)
+{
+    size_t want = need > c->in_len + 65536 ? need : c->in_len + 65536; /* read ahead */
+    if (!client_ready(c))
+        want = PREAUTH_BYTES;
+    if (c->in_cap >= want || c->in_cap > c->in_len)
+        return 0;
+    size_t cap = c->in_cap ? c->in_cap * 2 : 65536;
+    if (cap > want)
+        cap = want;
+    if (s->input_bytes - c->in_cap + cap > INPUT_BUDGET) {
+        s->st.over_budget++;
+        log_refusal(s, s->st.over_budget,
+                    "client %u (%s): dropped: the clients' input buffers would pass %u MiB", c->id,
+                    c->conn.peer, (unsigned)(INPUT_BUDGET >> 20));
+        return rf_error_set(RF_ENOMEM, c->conn.peer, 0, 0, "over the input budget");
+    }
+    uint8_t *nb = realloc(c->in, cap);
+    if (!nb)
+        return rf_error_set(RF_ENOMEM, c->conn.peer, 0, 0, "out of memory");
+    s->input_bytes = s->input_bytes - c->in_cap + cap;
+    c->in = nb;
+    c->in_cap = cap;
+    return 0;
+}
+
+/* After a large record, the buffer shrinks back unless records that size
+ * keep coming. */
+static void shrink_input(rf_server *s, client *c, size_t last)
+{
+    size_t keep = last > 65536 ? last : 65536;
+    if (c->in_cap <= 2 * keep || c->in_len > 65536)
+        return;
+    uint8_t *nb = realloc(c->in, 65536);
+    if (!nb)
+        return;
+    s->input_bytes = s->input_bytes - c->in_cap + 65536;
+    c->in = nb;
+    c->in_cap = 65536;
+}
+
 /* Reads and handles what the client sent. 0, or <0 to drop the client. */
 int rf__server_client_read(rf_server *s, client *c)
 {
-    size_t budget = READ_BUDGET;
+    size_t budget = READ_BUDGET, last = 0;
     for (;;) {
         /* What the next record needs: its length word, then the record. */
         size_t need = 4;
         if (c->in_len >= 4) {
-            uint32_t word = rf_le32_get(c->in);
-            uint32_t len = word & ~RF_PROTOCOL_IMAGE_BIT;
-            int image = (word & RF_PROTOCOL_IMAGE_BIT) != 0;
-            if (image ? len > RF_PROTOCOL_MAX_IMAGE : len > RF_PROTOCOL_MAX_MESSAGE) {
-                s->st.bad_input++;
-                return rf_error_set(RF_EPARSE, c->conn.peer, 0, 0, "record of %u bytes", len);
-            }
-            need = 4 + (size_t)len;
+            int err = check_record(s, c, &need);
+            if (err < 0)
+                return err;
             if (c->in_len >= need) {
-                if (image)
-                    handle_image(s, c, c->in + 4, len);
+                uint32_t word = rf_le32_get(c->in);
+                if (word & RF_PROTOCOL_IMAGE_BIT)
+                    handle_image(s, c, c->in + 4, need - 4);
                 else
-                    handle_message(s, c, c->in + 4, len);
+                    handle_message(s, c, c->in + 4, need - 4);
                 memmove(c->in, c->in + need, c->in_len - need);
                 c->in_len -= need;
+                last = need > last ? need : last;
                 continue;
             }
         }
         if (budget == 0)
-            return 0;
-        size_t want = need - c->in_len;
-        if (want < 65536)
-            want = 65536; /* read ahead: small records come in bunches */
-        if (c->in_cap < c->in_len + want) {
-            size_t cap = c->in_len + want;
-            uint8_t *nb = realloc(c->in, cap);
-            if (!nb)
-                return rf_error_set(RF_ENOMEM, c->conn.peer, 0, 0, "out of memory");
-            c->in = nb;
-            c->in_cap = cap;
-        }
-        long n = rf_conn_read(&c->conn, c->in + c->in_len, c->in_cap - c->in_len);
+            break;
+        if (!client_ready(c) && c->in_len >= PREAUTH_BYTES)
+            return refuse_record(s, c, "%zu bytes before its Hello (limit %u)", c->in_len,
+                                 (unsigned)PREAUTH_BYTES);
+        int err = grow_input(s, c, need);
+        if (err < 0)
+            return err;
+        size_t room = c->in_cap - c->in_len;
+        if (!client_ready(c) && room > PREAUTH_BYTES - c->in_len)
+            room = PREAUTH_BYTES - c->in_len;
+        long n = rf_conn_read(&c->conn, c->in + c->in_len, room);
         if (n < 0)
             return (int)n;
         if (n == 0)
-            return 0;
+            break;
         c->in_len += (size_t)n;
         budget = (size_t)n >= budget ? 0 : budget - (size_t)n;
     }
+    shrink_input(s, c, last);
+    return 0;
 }
 
 void rf__server_accept_clients(rf_server *s)
@@ -407,7 +560,9 @@ void rf__server_accept_clients(rf_server *s)
         if (rc == 0)
             return;
         if (s->nclients == MAX_CLIENTS) {
-            rf__server_log(s, "refused a client: %d connected already", MAX_CLIENTS);
+            s->st.refused_clients++;
+            log_refusal(s, s->st.refused_clients, "refused a client: %d connected already",
+                        MAX_CLIENTS);
             if (conn.shared_in)
                 rf_listener_release(s->listener);
             rf_conn_close(&conn);
@@ -425,8 +580,10 @@ void rf__server_accept_clients(rf_server *s)
         c->cap = s->opt.queue;
         c->id = ++s->next_id;
         c->connected_ns = rf_mono_ns();
-        /* tcp with a token: nothing flows until the client's Hello has it. */
+        /* tcp with --token: nothing flows until the client's Hello has it. */
         c->authed = !(s->addr.kind == RF_ADDR_TCP && s->opt.token);
+        /* Controls need the token, but from a unix socket of our own user. */
+        c->control = conn.peer_uid >= 0 && (uid_t)conn.peer_uid == geteuid();
         s->clients[s->nclients++] = c;
         s->st.clients_total++;
         s->st.clients_now = s->nclients;
@@ -438,6 +595,20 @@ void rf__server_accept_clients(rf_server *s)
             c->ring[c->count++] = s->hello;
             if (rf__server_client_flush(c) < 0)
                 rf__server_client_kill(c, "connection closed");
+        }
+    }
+}
+
+/* Clients that did not say Hello (with the token the stream needs) in
+ * time are closed: a silent connection holds no slot for long. */
+void rf__server_client_deadlines(rf_server *s, int64_t now)
+{
+    for (size_t i = 0; i < s->nclients; i++) {
+        client *c = s->clients[i];
+        if (!client_ready(c) && now - c->connected_ns > PREAUTH_NS) {
+            s->st.preauth_timeouts++;
+            rf__server_client_kill(c,
+                                   c->hello ? "no valid token within 2 s" : "no Hello within 2 s");
         }
     }
 }

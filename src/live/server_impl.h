@@ -24,10 +24,19 @@
 #include "frames_window.h"
 #include "server_voice.h"
 
-#define MAX_CLIENTS     64
-#define AUTH_TIMEOUT_NS 5000000000ll
-#define DRAIN_NS        1000000000ll
-#define READ_BUDGET     (8u << 20) /* bytes read from one client per loop turn */
+#define MAX_CLIENTS 64
+#define DRAIN_NS    1000000000ll
+#define READ_BUDGET (8u << 20) /* bytes read from one client per loop turn */
+/* Before its Hello (and the token the stream needs) a client may send this
+ * much, in this long (docs/security.md). */
+#define PREAUTH_BYTES 4096u
+#define PREAUTH_NS    2000000000ll
+/* A client's messages are Hello and Control: small. */
+#define CLIENT_MAX_MESSAGE 65536u
+/* All clients' input buffers together. */
+#define INPUT_BUDGET (256u << 20)
+/* Rendered images: at most this many pixels (4K UHD), 4 bytes each. */
+#define IMAGE_MAX_PIXELS (3840ull * 2160ull)
 
 /* ---- shared messages ---- */
 
@@ -57,7 +66,9 @@ typedef struct {
     msg_t **ring;
     size_t cap, head, count, head_off;
     uint64_t sent, dropped;
-    int authed;
+    int hello;   /* its Hello came */
+    int authed;  /* the stream may flow (tcp with --token: the token came) */
+    int control; /* may change state: the token came, or a unix peer of our user */
     int64_t connected_ns;
     char role[32];
     uint8_t *in;
@@ -89,6 +100,10 @@ struct rf_server {
     client *clients[MAX_CLIENTS];
     size_t nclients;
     unsigned next_id;
+    size_t input_bytes;        /* all clients' input buffers */
+    uint64_t image_max_pixels; /* the largest rendered image taken */
+    char token[160];           /* the control token (--token, or one made here) */
+    char token_file[600];      /* where a token made here is, "" if none */
     msg_t *hello;
     msg_pool pool;
     /* recording */
@@ -99,6 +114,9 @@ struct rf_server {
     int rec_started;
     FILE *marks;
     int rec_error;
+    int rec_dirfd;       /* the recording's directory (AT_FDCWD for a path) */
+    char rec_name[4096]; /* the take relative to rec_dirfd */
+    int rec_overwrite;   /* the take replaced a file (its .marks may too) */
     /* stop conditions */
     int64_t start_ns, first_frame_ns, last_frame_ns;
     int64_t first_t_us;
@@ -148,6 +166,8 @@ int rf__server_client_flush(client *c);
 /* Marks a client to be dropped at the next reap; frees the dropped ones. */
 void rf__server_client_kill(client *c, const char *why);
 void rf__server_reap_clients(rf_server *s);
+/* Closes the clients that did not get ready (Hello, token) in time. */
+void rf__server_client_deadlines(rf_server *s, int64_t now);
 void rf__server_client_free(client *c);
 
 /* server_record.c: a recording event to every client; a frame into the
@@ -155,5 +175,10 @@ void rf__server_client_free(client *c);
 void rf__server_record_event(rf_server *s, rf_record_event_type type, const char *label,
                              const char *text);
 void rf__server_record_frame(rf_server *s, rf_frame *f);
+/* A take a client named: name in the record dir (NULL: a timestamped
+ * one), opened there with O_EXCL|O_NOFOLLOW. */
+int rf__server_record_start_named(rf_server *s, const char *name);
+/* A Failed event (and the log line) for a take that did not start. */
+void rf__server_record_failed(rf_server *s, const char *path, const char *why);
 
 #endif

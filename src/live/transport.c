@@ -1,7 +1,12 @@
 /*
  * transport.c - addresses, listeners and connections for the live
  * protocol: Unix domain sockets, a FIFO pair, TCP.
+ *
+ * A unix socket path is only ever removed when it is a socket nobody
+ * answers on (a dead server's), or the one this listener bound (same
+ * inode); anything else there is an error that names it.
  */
+#define _GNU_SOURCE /* struct ucred, SO_PEERCRED */
 #include <errno.h>
 #include <fcntl.h>
 #include <netdb.h>
@@ -138,6 +143,8 @@ static int sockaddr_unix(struct sockaddr_un *sa, const char *path)
 
 struct rf_listener {
     rf_addr addr;
+    dev_t sock_dev; /* unix: the socket file bound, removed at the end */
+    ino_t sock_ino;
     int fd;        /* listening socket, or the render FIFO (read side) */
     int fifo_busy; /* a fifo client holds the pipe pair */
     char cmd_path[300], render_path[300];
@@ -152,21 +159,35 @@ static int listen_unix(rf_listener *l)
     int fd = socket(AF_UNIX, SOCK_STREAM, 0);
     if (fd < 0)
         return rf_error_set(RF_EIO, path, 0, 0, "socket: %s", strerror(errno));
-    if (bind(fd, (struct sockaddr *)&sa, sizeof sa) < 0) {
-        if (errno != EADDRINUSE)
-            goto fail;
-        /* A live server answers; a dead one left its file behind. */
+    struct stat st;
+    if (lstat(path, &st) == 0) {
+        if (!S_ISSOCK(st.st_mode)) {
+            close(fd);
+            return rf_error_set(RF_EIO, path, 0, 0,
+                                "exists and is not a socket (left as it is; choose another path)");
+        }
+        /* A live server answers; a dead one left its socket behind. */
         int probe = socket(AF_UNIX, SOCK_STREAM, 0);
-        int alive = probe >= 0 && connect(probe, (struct sockaddr *)&sa, sizeof sa) == 0;
+        int rc = probe >= 0 ? connect(probe, (struct sockaddr *)&sa, sizeof sa) : -1;
+        int why = errno;
         if (probe >= 0)
             close(probe);
-        if (alive) {
+        if (rc == 0) {
             close(fd);
             return rf_error_set(RF_EIO, path, 0, 0, "another server is listening there");
         }
+        if (why != ECONNREFUSED) {
+            close(fd);
+            return rf_error_set(RF_EIO, path, 0, 0, "cannot tell whether a server is there: %s",
+                                strerror(why));
+        }
         unlink(path);
-        if (bind(fd, (struct sockaddr *)&sa, sizeof sa) < 0)
-            goto fail;
+    }
+    if (bind(fd, (struct sockaddr *)&sa, sizeof sa) < 0)
+        goto fail;
+    if (lstat(path, &st) == 0) {
+        l->sock_dev = st.st_dev;
+        l->sock_ino = st.st_ino;
     }
     chmod(path, 0600);
     if (listen(fd, 16) < 0 || set_nonblock(fd) < 0)
@@ -304,12 +325,14 @@ int rf_listener_accept(rf_listener *l, rf_conn *out)
         out->in_fd = l->fd;
         out->out_fd = wfd;
         out->shared_in = 1;
+        out->peer_uid = -1;
         snprintf(out->peer, sizeof out->peer, "fifo");
         l->fifo_busy = 1;
         return 1;
     }
     struct sockaddr_storage ss;
     socklen_t sl = sizeof ss;
+    out->peer_uid = -1;
     int fd = accept(l->fd, (struct sockaddr *)&ss, &sl);
     if (fd < 0) {
         if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR || errno == ECONNABORTED)
@@ -327,6 +350,10 @@ int rf_listener_accept(rf_listener *l, rf_conn *out)
         setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
         peer_name(&ss, out->peer, sizeof out->peer, &out->remote);
     } else {
+        struct ucred cred;
+        socklen_t cl = sizeof cred;
+        if (getsockopt(fd, SOL_SOCKET, SO_PEERCRED, &cred, &cl) == 0)
+            out->peer_uid = (long)cred.uid;
         snprintf(out->peer, sizeof out->peer, "unix");
     }
     return 1;
@@ -349,8 +376,10 @@ void rf_listener_free(rf_listener *l)
         return;
     if (l->fd >= 0)
         close(l->fd);
-    if (l->addr.kind == RF_ADDR_UNIX)
-        unlink(l->addr.path);
+    struct stat st;
+    if (l->addr.kind == RF_ADDR_UNIX && lstat(l->addr.path, &st) == 0 && S_ISSOCK(st.st_mode) &&
+        st.st_dev == l->sock_dev && st.st_ino == l->sock_ino)
+        unlink(l->addr.path); /* ours, not a file put there since */
     else if (l->addr.kind == RF_ADDR_FIFO) {
         unlink(l->cmd_path);
         unlink(l->render_path);
@@ -407,6 +436,7 @@ int rf_conn_connect(rf_conn *out, const rf_addr *addr, int timeout_ms)
     rf_addr_format(addr, text, sizeof text);
     memset(out, 0, sizeof *out);
     out->in_fd = out->out_fd = -1;
+    out->peer_uid = -1;
     if (addr->kind == RF_ADDR_UNIX) {
         struct sockaddr_un sa;
         if (sockaddr_unix(&sa, addr->path) < 0)
