@@ -134,8 +134,8 @@ wait_pid "$srv" 30
 echo "slots: $(cat "$d/idle.txt"); late client: $(cat "$d/late.txt")"
 ! grep -q "^frames=0 " "$d/late.txt" && grep -q "gaps=0" "$d/late.txt"
 check $? "70 silent connections do not lock a client out"
-grep -q "no Hello within" "$d/slots.log"
-check $? "silent connections are closed after 2 s"
+grep -q "70 closed by the server" "$d/idle.txt"
+check $? "silent connections are closed (after 2 s without a Hello: $(grep -c "no Hello within" "$d/slots.log") logged)"
 
 # ---- 6, 8, 12. names, links, escapes, the Failed event ----
 sock="unix:$d/names.sock"

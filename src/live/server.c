@@ -149,7 +149,7 @@ static int authed_clients(const rf_server *s)
 {
     int n = 0;
     for (size_t i = 0; i < s->nclients; i++)
-        n += s->clients[i]->authed;
+        n += s->clients[i]->authed && s->clients[i]->hello;
     return n;
 }
 

@@ -173,6 +173,15 @@ void rf__server_client_kill(client *c, const char *why)
 
 void rf__server_reap_clients(rf_server *s)
 {
+    /* A client that sent a control and closed at once may be found gone
+     * by a write before its bytes were read: they are read now. */
+    for (size_t i = 0; i < s->nclients; i++) {
+        client *c = s->clients[i];
+        if (c->dead && !c->read_last && strcmp(c->dead, "connection closed") == 0) {
+            c->read_last = 1;
+            (void)rf__server_client_read(s, c);
+        }
+    }
     for (size_t i = s->nclients; i-- > 0;)
         if (s->clients[i]->dead)
             client_drop(s, i, s->clients[i]->dead);
@@ -182,12 +191,12 @@ void rf__server_broadcast(rf_server *s, msg_t *m)
 {
     for (size_t i = 0; i < s->nclients; i++) {
         client *c = s->clients[i];
-        if (c->authed && !c->dead)
+        if (c->authed && c->hello && !c->dead)
             client_push(s, c, m);
     }
     for (size_t i = 0; i < s->nclients; i++) {
         client *c = s->clients[i];
-        if (c->authed && !c->dead && rf__server_client_flush(c) < 0)
+        if (c->authed && c->hello && !c->dead && rf__server_client_flush(c) < 0)
             rf__server_client_kill(c, "connection closed");
     }
 }

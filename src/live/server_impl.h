@@ -66,9 +66,10 @@ typedef struct {
     msg_t **ring;
     size_t cap, head, count, head_off;
     uint64_t sent, dropped;
-    int hello;   /* its Hello came */
-    int authed;  /* the stream may flow (tcp with --token: the token came) */
-    int control; /* may change state: the token came, or a unix peer of our user */
+    int hello;     /* its Hello came */
+    int authed;    /* the stream may flow (tcp with --token: the token came) */
+    int control;   /* may change state: the token came, or a unix peer of our user */
+    int read_last; /* its input was read once more after its writes failed */
     int64_t connected_ns;
     char role[32];
     uint8_t *in;

@@ -10,6 +10,7 @@
 #include <fcntl.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -91,7 +92,13 @@ static int start_at(rf_server *s, int dirfd, const char *name, const char *path,
     rf_text_escape(shown, sizeof shown, path);
     FILE *fp = open_at(dirfd, name, overwrite);
     if (!fp) {
-        int err = rf_error_set(RF_EIO, shown, 0, 0, "cannot record: %s", open_why(errno));
+        int e = errno;
+        struct stat st;
+        if (e == EEXIST &&
+            fstatat(dirfd >= 0 ? dirfd : AT_FDCWD, name, &st, AT_SYMLINK_NOFOLLOW) == 0 &&
+            S_ISLNK(st.st_mode))
+            e = ELOOP; /* say what it is: a link, not followed */
+        int err = rf_error_set(RF_EIO, shown, 0, 0, "cannot record: %s", open_why(e));
         rf__server_log_error(s, "cannot record");
         rf__server_record_failed(s, shown, rf_error_last()->message);
         if (dirfd >= 0)
