@@ -28,7 +28,7 @@ rss_kb() { awk -v k="$2:" '$1 == k { print $2 }' "/proc/$1/status"; }
 
 # ---- 1. memory before authentication ----
 sock="unix:$d/mem.sock"
-"$RF_BIN" serve --listen "$sock" --timeout 30 --duration 12 --no-keys </dev/null 2>"$d/mem.log" &
+"$RF_BIN" serve --listen "$sock" --timeout 90 --no-keys </dev/null 2>"$d/mem.log" &
 srv=$!
 live_pids+=("$srv")
 wait_for "$d/mem.log" "listening" 10 || live_fail=1
@@ -43,8 +43,9 @@ $HOSTILE prefix "$sock" 10 0x7fffffff 4 --hello >"$d/post.txt" &
 p2=$!
 $HOSTILE prefix "$sock" 10 0xffffffff 4 --hello >"$d/post2.txt"
 wait "$p1" "$p2"
+wait_pid "$hc" 30
 peak=$(rss_kb "$srv" VmHWM)
-wait_pid "$hc" 20
+kill -TERM "$srv"
 wait_pid "$srv" 30
 echo "memory: rss before ${base} kB, peak ${peak} kB; $(cat "$d/pre.txt"); $(cat "$d/post.txt")"
 grep -E "refused|budget" "$d/mem.log" | head -3
