@@ -1,0 +1,253 @@
+/*
+ * test_keys.c - keyframe reduction (keys.h) on a synthetic arm: a root
+ * that moves and turns, a chain of three bones turning at different
+ * rates, an End Site, a constant bone, and a gap. The result is evaluated
+ * here, independently of keys.c (Unity's Hermite rule, and slerp / nlerp
+ * for LINEAR), posed, and compared with the samples' pose at every frame.
+ */
+#include "test.h"
+
+#include "reflecta/keys.h"
+
+#define NF 241 /* 4 s at 60 fps */
+#define NB 6
+
+static const int parent[NB] = {-1, 0, 1, 2, 3, 0};
+static float rot[NB * NF * 4], root[NF * 3];
+static double t[NF];
+static rf_vec3 offset[NB];
+
+static void make_take(void)
+{
+    offset[0] = rf_vec3_make(0, 1, 0);
+    offset[1] = rf_vec3_make(0.3f, 0, 0);
+    offset[2] = rf_vec3_make(0.3f, 0, 0);
+    offset[3] = rf_vec3_make(0.25f, 0, 0);
+    offset[4] = rf_vec3_make(0.1f, 0, 0); /* End Site */
+    offset[5] = rf_vec3_make(0, 0.5f, 0); /* constant bone */
+    for (int k = 0; k < NF; k++) {
+        t[k] = k / 60.0;
+        double s = t[k];
+        root[k * 3 + 0] = (float)(0.2 * sin(1.3 * s));
+        root[k * 3 + 1] = (float)(1.0 + 0.02 * sin(5.0 * s));
+        root[k * 3 + 2] = (float)(0.1 * s);
+        double ang[NB] = {0.3 * sin(0.7 * s),
+                          0.8 * sin(2.1 * s),
+                          1.2 * sin(3.3 * s + 1),
+                          0.5 * sin(6.0 * s),
+                          0,
+                          0.4};
+        rf_vec3 axis[NB] = {rf_vec3_make(0, 1, 0), rf_vec3_make(0, 0, 1), rf_vec3_make(0, 1, 0),
+                            rf_vec3_make(1, 0, 1), rf_vec3_make(1, 0, 0), rf_vec3_make(1, 0, 0)};
+        for (int b = 0; b < NB; b++) {
+            rf_quat q = rf_quat_from_axis_angle(rf_vec3_normalize(axis[b]), (float)ang[b]);
+            float *v = rot + (b * NF + k) * 4;
+            v[0] = q.x, v[1] = q.y, v[2] = q.z, v[3] = q.w;
+        }
+    }
+}
+
+/* Curve kc at frame k: Hermite (Unity) or lerp; rotations normalized
+ * (slerp instead of nlerp when slerp is set). */
+static void eval(const rf_keys_curve *kc, int k, int linear, int slerp, double *out)
+{
+    size_t i = 0;
+    while (i + 1 < kc->count && kc->frame[i + 1] <= (uint32_t)k)
+        i++;
+    int c = kc->comps;
+    const float *va = kc->value + i * (size_t)c;
+    if (i + 1 >= kc->count || kc->frame[i] == (uint32_t)k) {
+        for (int j = 0; j < c; j++)
+            out[j] = va[j];
+        return;
+    }
+    const float *vb = va + c, *ma = kc->slope + i * (size_t)c, *mb = ma + c;
+    double dt = t[kc->frame[i + 1]] - t[kc->frame[i]], u = (t[k] - t[kc->frame[i]]) / dt;
+    if (linear && slerp && c == 4) {
+        double d = 0;
+        for (int j = 0; j < 4; j++)
+            d += (double)va[j] * vb[j];
+        double th = acos(d > 1 ? 1 : d), s = sin(th);
+        for (int j = 0; j < 4; j++)
+            out[j] = s > 1e-9 ? (sin((1 - u) * th) * va[j] + sin(u * th) * vb[j]) / s
+                              : va[j] + u * (vb[j] - va[j]);
+        return;
+    }
+    for (int j = 0; j < c; j++)
+        out[j] = linear
+                     ? va[j] + u * (vb[j] - va[j])
+                     : (2 * u * u * u - 3 * u * u + 1) * va[j] +
+                           (u * u * u - 2 * u * u + u) * dt * ma[j] +
+                           (-2 * u * u * u + 3 * u * u) * vb[j] + (u * u * u - u * u) * dt * mb[j];
+    if (c == 4) {
+        double n = sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2] + out[3] * out[3]);
+        for (int j = 0; j < 4; j++)
+            out[j] /= n;
+    }
+}
+
+/* Worst FK error of res against the samples, mm and degrees. */
+static void fk_error(const rf_keys_result *res, int linear, int slerp, double *mm, double *deg)
+{
+    *mm = *deg = 0;
+    for (int k = 0; k < NF; k++) {
+        rf_quat wq[NB], oq[NB];
+        rf_vec3 wp[NB], op[NB];
+        for (int b = 0; b < NB; b++) {
+            double q[4];
+            const float *s = rot + (b * NF + k) * 4;
+            rf_quat o = rf_quat_make(s[0], s[1], s[2], s[3]), r = o;
+            if (res->rot[b].count) {
+                eval(&res->rot[b], k, linear, slerp, q);
+                r = rf_quat_make((float)q[0], (float)q[1], (float)q[2], (float)q[3]);
+            }
+            rf_vec3 tr = offset[b], to = offset[b];
+            if (b == 0) {
+                double p[3];
+                eval(&res->pos, k, linear, 0, p);
+                tr = rf_vec3_make((float)p[0], (float)p[1], (float)p[2]);
+                to = rf_vec3_make(root[k * 3], root[k * 3 + 1], root[k * 3 + 2]);
+            }
+            if (parent[b] < 0) {
+                wq[b] = r, oq[b] = o, wp[b] = tr, op[b] = to;
+            } else {
+                int p = parent[b];
+                wq[b] = rf_quat_mul(wq[p], r);
+                oq[b] = rf_quat_mul(oq[p], o);
+                wp[b] = rf_vec3_add(wp[p], rf_quat_rotate(wq[p], tr));
+                op[b] = rf_vec3_add(op[p], rf_quat_rotate(oq[p], to));
+            }
+            double d = rf_vec3_distance(wp[b], op[b]) * 1e3;
+            double a = rf_quat_angle_between(wq[b], oq[b]) * 180.0 / RF_PI;
+            *mm = d > *mm ? d : *mm;
+            *deg = a > *deg ? a : *deg;
+        }
+    }
+}
+
+static int keyed(const rf_keys_curve *kc, uint32_t f)
+{
+    for (size_t i = 0; i < kc->count; i++)
+        if (kc->frame[i] == f)
+            return 1;
+    return 0;
+}
+
+static void test_reduce(void)
+{
+    static const uint8_t animated[NB] = {1, 1, 1, 1, 0, 1};
+    uint8_t fixed[NF];
+    int64_t grid[NF], samples[NF];
+    size_t ns = 0;
+    make_take();
+    /* Samples every frame but 100..109 (a gap), the grid every frame. */
+    for (int k = 0; k < NF; k++) {
+        grid[k] = (int64_t)llround(t[k] * 1e6);
+        if (k < 100 || k >= 110)
+            samples[ns++] = grid[k];
+    }
+    memset(fixed, 0, sizeof fixed);
+    rf_keys_gap_frames(fixed, grid, NF, samples, ns, 25000);
+    CHECK(fixed[99] && fixed[110]);
+    int nfixed = 0;
+    for (int k = 0; k < NF; k++)
+        nfixed += fixed[k];
+    CHECK(nfixed == 2);
+
+    rf_keys_input in;
+    memset(&in, 0, sizeof in);
+    in.frames = NF;
+    in.t = t;
+    in.bones = NB;
+    in.parent = parent;
+    in.offset = offset;
+    in.rot = rot;
+    in.animated = animated;
+    in.root_pos = root;
+    in.fixed = fixed;
+    for (int linear = 0; linear < 2; linear++) {
+        rf_keys_options opt;
+        rf_keys_result res;
+        double mm, deg, mm2, deg2;
+        rf_keys_options_init(&opt);
+        in.interp = linear ? RF_KEYS_LINEAR : RF_KEYS_HERMITE;
+        REQUIRE(rf_keys_reduce(&res, &in, &opt) == 0);
+        CHECK(res.keys_all == 6 * NF); /* 5 rotation curves and the root position */
+        CHECK(res.keys < res.keys_all / (linear ? 2 : 5));
+        fk_error(&res, linear, 0, &mm, &deg);
+        fk_error(&res, linear, 1, &mm2, &deg2);
+        printf("%s: %zu of %zu keys, FK %.3f mm %.3f deg (slerp %.3f mm %.3f deg), own %.3f mm\n",
+               linear ? "linear" : "hermite", res.keys, res.keys_all, mm, deg, mm2, deg2,
+               res.worst_mm);
+        CHECK(mm <= 1.0 && deg <= 0.5);
+        CHECK(mm2 <= 1.0 && deg2 <= 0.5);
+        CHECK_NEAR(mm, res.worst_mm, 0.01);
+        /* the constant bone: its two end keys; the gap edges on the others */
+        CHECK(res.rot[5].count == 2);
+        CHECK(res.rot[4].count == 0);
+        for (int b = 0; b < 4; b++)
+            CHECK(keyed(&res.rot[b], 99) && keyed(&res.rot[b], 110) && keyed(&res.rot[b], 0) &&
+                  keyed(&res.rot[b], NF - 1));
+        CHECK(keyed(&res.pos, 99) && keyed(&res.pos, 110));
+        /* quaternion keys stay unit */
+        for (size_t i = 0; i < res.rot[2].count; i++) {
+            const float *q = res.rot[2].value + 4 * i;
+            CHECK_NEAR(sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]), 1.0, 1e-6);
+        }
+        rf_keys_result_dispose(&res);
+
+        /* a tighter bound keeps more keys and holds */
+        rf_keys_result tight;
+        REQUIRE(rf_keys_options_parse(&opt, "reduce:0.1,0.2") == 0);
+        REQUIRE(rf_keys_reduce(&tight, &in, &opt) == 0);
+        fk_error(&tight, linear, 0, &mm, &deg);
+        CHECK(mm <= 0.2 && deg <= 0.1);
+        rf_keys_result_dispose(&tight);
+
+        /* all: every frame, the samples' values */
+        rf_keys_result all;
+        REQUIRE(rf_keys_options_parse(&opt, "all") == 0);
+        REQUIRE(rf_keys_reduce(&all, &in, &opt) == 0);
+        CHECK(all.keys == all.keys_all && all.rot[2].count == NF);
+        CHECK(all.rot[2].value[4 * 7 + 1] == rot[(2 * NF + 7) * 4 + 1]);
+        fk_error(&all, linear, 0, &mm, &deg);
+        CHECK(mm < 1e-3 && deg < 1e-3);
+        rf_keys_result_dispose(&all);
+    }
+}
+
+static void test_options(void)
+{
+    rf_keys_options o;
+    rf_keys_options_init(&o);
+    CHECK(!o.all && o.deg == 0.5 && o.mm == 1.0);
+    CHECK(rf_keys_options_parse(&o, "reduce:2") == 0 && o.deg == 2.0 && o.mm == 1.0);
+    CHECK(rf_keys_options_parse(&o, "reduce:0.25,3") == 0 && o.deg == 0.25 && o.mm == 3.0);
+    CHECK(rf_keys_options_parse(&o, "all") == 0 && o.all);
+    CHECK(rf_keys_options_parse(&o, "reduce:0") == RF_EINVAL);
+    CHECK(strstr(rf_error_last()->message, "DEG") != NULL);
+    CHECK(rf_keys_options_parse(&o, "reduce:1,x") == RF_EINVAL);
+    CHECK(rf_keys_options_parse(&o, "reduce:1,") == RF_EINVAL);
+    CHECK(rf_keys_options_parse(&o, "reducex") == RF_EINVAL);
+    CHECK(rf_keys_options_parse(&o, "") == RF_EINVAL);
+    CHECK(rf_keys_options_parse(&o, NULL) == RF_EINVAL);
+    CHECK(o.all); /* untouched on error */
+
+    /* bad input: a parent after its child, times not increasing */
+    rf_keys_input in;
+    rf_keys_result res;
+    double tt[3] = {0, 1, 1};
+    memset(&in, 0, sizeof in);
+    in.frames = 3;
+    in.t = tt;
+    CHECK(rf_keys_reduce(&res, &in, NULL) == RF_EINVAL);
+    in.frames = 0;
+    CHECK(rf_keys_reduce(&res, &in, NULL) == RF_EINVAL);
+}
+
+int main(void)
+{
+    RUN(test_options);
+    RUN(test_reduce);
+    return TEST_EXIT();
+}
