@@ -15,7 +15,10 @@
  *     every new frame; the newest sample's pose is the output. The solve's
  *     holds then only look back (an untracked bone keeps its last good
  *     rotation, flagged RF_JOINT_FILLED), and its twist and spin guards
- *     see half a second of context.
+ *     see half a second of context. The fit of solve.h refines only the
+ *     newest sample, warm-started from the last output, so a live pose
+ *     is the whole-take fit's one frame at a time (on the shared captures
+ *     its FK error is within 0.15 cm of the whole take's).
  * A face tracker's head pose (a frame's face with has_head) gives the Head
  * joint its orientation (rf_face_head_apply), so the head turns with it.
  * A new body (another tracking id) starts over; a time step back or a gap
