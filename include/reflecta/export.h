@@ -98,6 +98,19 @@ RF_EXTERN void rf_export_body_path(char *out, size_t size, const char *path, con
 RF_EXTERN int rf_export_write_file(const char *path, int (*write_fn)(FILE *fp, void *ctx),
                                    void *ctx);
 
+/*
+ * Checks that the file at path is a complete output of the format its
+ * extension names, as batch conversion's resume needs: .fbx header and
+ * footer (version, closing magic, 16-byte length), .glb header length
+ * equal to the file size and the JSON chunk's bounds, .gltf and .json
+ * parsing as JSON, .bvh parsing with every frame it declares, .anim the
+ * Unity header and the clip's last key, .mocap and .csv reading to the end
+ * without a torn tail. Returns 0, or RF_ETRUNC / RF_EPARSE (detail naming
+ * the file), RF_EIO (cannot read), RF_EFORMAT (no check for the
+ * extension).
+ */
+RF_EXTERN int rf_export_check_file(const char *path);
+
 RF_END_DECL
 
 #endif

@@ -8,6 +8,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "batch.h"
 #include "cli.h"
 #include "reflecta/bvh.h"
 #include "reflecta/error.h"
@@ -20,7 +21,8 @@
 void cmd_convert_help(void)
 {
     printf(
-        "usage: reflecta convert IN OUT [options]\n\n"
+        "usage: reflecta convert IN OUT [options]\n"
+        "       reflecta convert IN... --out-dir DIR --to EXT [batch options] [options]\n\n"
         "Converts a take; formats come from the extensions.\n"
         "  in:  .mocap (v2 or the original 2015 format, detected), .skeleton (NTU RGB+D),\n"
         "       .csv (Microsoft KinectReader), .bvh\n"
@@ -74,6 +76,7 @@ void cmd_convert_help(void)
         "                      none for take formats (.mocap, .csv, .json: the data as read),\n"
         "                      offline (the zero-lag smoother) for animation exports (.bvh)\n"
         "  -q, --quiet         no summary line\n"
+
         "  -h, --help          this help\n\n"
         "The output is written to a temporary file and renamed into place when complete:\n"
         "a failed conversion leaves nothing behind.\n\n"
@@ -82,6 +85,7 @@ void cmd_convert_help(void)
         "appearance; --body N writes only the N-th body (0-based) to OUT. A .bvh to\n"
         ".bvh conversion without --rig, --fps, --units, --channel-order, --mirror,\n"
         "--calibration or --body copies the document as it is (every value kept).\n");
+    batch_help();
 }
 
 static int bvh_doc_write(FILE *fp, void *ctx)
@@ -155,6 +159,8 @@ int cmd_convert(int argc, char **argv)
     const char *filter_spec = NULL; /* NULL: the output format's default */
     rf_chain *chain = NULL;
     rf_write_options opt;
+    if (batch_wanted(argc, argv))
+        return cmd_convert_batch(argc, argv);
     rf_write_options_init(&opt);
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];

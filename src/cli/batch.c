@@ -1,0 +1,449 @@
+/*
+ * batch.c - the batch job list of `reflecta convert IN... --out-dir DIR`
+ * (batch.h): options, inputs, output names, shards, resume.
+ */
+#define _XOPEN_SOURCE 700 /* realpath */
+#include <dirent.h>
+#include <errno.h>
+#include <glob.h>
+#include <limits.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "batch.h"
+#include "cli.h"
+#include "reflecta/error.h"
+#include "reflecta/export.h"
+#include "reflecta/format.h"
+
+/* Options of the single conversion that take a value (the rest are flags). */
+static const char *const value_options[] = {
+    "--body",        "--csv-style",  "--rig",        "--fps",    "--units",     "--channel-order",
+    "--calibration", "--face",       "--face-calib", "--filter", "--face-path", "--avatar-root",
+    "--paths",       "--anim-style", "--mesh",       "--keys",   "--space"};
+
+static const char *const batch_options[] = {"--out-dir", "--to", "--jobs", "--shard", "--list"};
+
+void batch_help(void)
+{
+    printf("\n"
+           "batch (many takes; IN: files, directories searched for takes, globs):\n"
+           "  --out-dir DIR       write DIR/<name>.EXT per input (a directory's inputs keep\n"
+           "                      their paths below it)\n"
+           "  --to EXT            the output format: fbx, bvh, glb, gltf, anim, mocap, csv, json\n"
+           "  --list FILE         inputs from FILE, one a line ('-' stdin; '#' comments)\n"
+           "  --jobs N            worker processes (default: the number of cores)\n"
+           "  --shard K/N         only the K-th of N shares of the sorted inputs (clusters)\n"
+           "  --force             convert again outputs that are already complete\n"
+           "  Outputs that exist and pass a completeness check (footer, length) are skipped,\n"
+           "  so a stopped batch resumes; failures are listed at the end (exit status 1).\n");
+}
+
+int batch_wanted(int argc, char **argv)
+{
+    for (int i = 1; i < argc; i++)
+        for (size_t k = 0; k < sizeof batch_options / sizeof batch_options[0]; k++)
+            if (strcmp(argv[i], batch_options[k]) == 0)
+                return 1;
+    return 0;
+}
+
+static int takes_value(const char *a)
+{
+    for (size_t k = 0; k < sizeof value_options / sizeof value_options[0]; k++)
+        if (strcmp(a, value_options[k]) == 0)
+            return 1;
+    return 0;
+}
+
+/* ---- the job list ---- */
+
+static int add_job(batch_plan *p, const char *in, const char *rel)
+{
+    if (p->count == p->cap) {
+        size_t cap = p->cap ? 2 * p->cap : 256;
+        batch_job *j = realloc(p->jobs, cap * sizeof *j);
+        if (!j)
+            return -1;
+        p->jobs = j;
+        p->cap = cap;
+    }
+    /* OUT: DIR/rel with the extension replaced. */
+    const char *slash = strrchr(rel, '/'), *dot = strrchr(rel, '.');
+    size_t stem = dot && (!slash || dot > slash) && dot != rel ? (size_t)(dot - rel) : strlen(rel);
+    size_t n = strlen(p->out_dir) + stem + strlen(p->ext) + 3;
+    char *out = malloc(n), *inc = strdup(in);
+    if (!out || !inc) {
+        free(out);
+        free(inc);
+        return -1;
+    }
+    snprintf(out, n, "%s/%.*s.%s", p->out_dir, (int)stem, rel, p->ext);
+    p->jobs[p->count++] = (batch_job){inc, out, BATCH_TODO, NULL, 0};
+    return 0;
+}
+
+static int readable_input(const char *path)
+{
+    switch (rf_format_from_path(path)) {
+    case RF_FMT_MOCAP:
+    case RF_FMT_NTU:
+    case RF_FMT_KCSV:
+    case RF_FMT_BVH:
+        return 1;
+    default:
+        return 0;
+    }
+}
+
+/* Every take under dir (recursively; symbolic links to directories are
+ * not followed), named by its path below root. */
+static int walk_dir(batch_plan *p, const char *dir, size_t root_len, const char *skip_real)
+{
+    DIR *d = opendir(dir);
+    struct dirent *e;
+    int err = 0;
+    if (!d) {
+        fprintf(stderr, "reflecta convert: cannot read directory %s: %s\n", dir, strerror(errno));
+        return -1;
+    }
+    while (err == 0 && (e = readdir(d)) != NULL) {
+        char path[PATH_MAX];
+        struct stat st;
+        if (e->d_name[0] == '.')
+            continue;
+        if (snprintf(path, sizeof path, "%s/%s", dir, e->d_name) >= (int)sizeof path ||
+            lstat(path, &st) != 0)
+            continue;
+        if (S_ISDIR(st.st_mode)) {
+            char real[PATH_MAX];
+            if (skip_real && realpath(path, real) && strcmp(real, skip_real) == 0)
+                continue; /* the output directory inside an input directory */
+            err = walk_dir(p, path, root_len, skip_real);
+        } else if ((S_ISREG(st.st_mode) || S_ISLNK(st.st_mode)) && readable_input(path)) {
+            if (add_job(p, path, path + root_len + 1) < 0)
+                err = -1;
+        }
+    }
+    closedir(d);
+    return err;
+}
+
+/* One input argument: a file, a directory or a glob. */
+static int expand_input(batch_plan *p, const char *arg, const char *out_real)
+{
+    struct stat st;
+    if (strpbrk(arg, "*?[") && stat(arg, &st) != 0) {
+        glob_t g;
+        int rc = glob(arg, 0, NULL, &g);
+        if (rc == GLOB_NOMATCH) {
+            fprintf(stderr, "reflecta convert: no file matches '%s'\n", arg);
+            return -1;
+        }
+        int err = rc == 0 ? 0 : -1;
+        for (size_t i = 0; err == 0 && i < g.gl_pathc; i++)
+            err = expand_input(p, g.gl_pathv[i], out_real);
+        globfree(&g);
+        return err;
+    }
+    if (stat(arg, &st) != 0) {
+        fprintf(stderr, "reflecta convert: no such input '%s': %s\n", arg, strerror(errno));
+        return -1;
+    }
+    if (S_ISDIR(st.st_mode)) {
+        size_t len = strlen(arg);
+        while (len > 1 && arg[len - 1] == '/')
+            len--;
+        char dir[PATH_MAX];
+        snprintf(dir, sizeof dir, "%.*s", (int)len, arg);
+        return walk_dir(p, dir, strlen(dir), out_real);
+    }
+    const char *base = strrchr(arg, '/');
+    return add_job(p, arg, base ? base + 1 : arg) < 0 ? -1 : 0;
+}
+
+/* A list file: one input a line; blank lines and '#' comments skipped. */
+static int read_list(batch_plan *p, const char *path, const char *out_real)
+{
+    FILE *fp = strcmp(path, "-") == 0 ? stdin : fopen(path, "r");
+    char line[PATH_MAX + 2];
+    long no = 0;
+    int err = 0;
+    if (!fp) {
+        fprintf(stderr, "reflecta convert: cannot open list %s: %s\n", path, strerror(errno));
+        return -1;
+    }
+    while (err == 0 && fgets(line, sizeof line, fp)) {
+        no++;
+        size_t n = strcspn(line, "\r\n");
+        line[n] = 0;
+        char *s = line;
+        while (*s == ' ' || *s == '\t')
+            s++;
+        for (n = strlen(s); n > 0 && (s[n - 1] == ' ' || s[n - 1] == '\t'); n--)
+            s[n - 1] = 0;
+        if (!*s || *s == '#')
+            continue;
+        if ((err = expand_input(p, s, out_real)) < 0)
+            fprintf(stderr, "reflecta convert: (line %ld of %s)\n", no, path);
+    }
+    if (fp != stdin)
+        fclose(fp);
+    return err;
+}
+
+static int cmp_out(const void *a, const void *b)
+{
+    return strcmp(((const batch_job *)a)->out, ((const batch_job *)b)->out);
+}
+
+static int cmp_in(const void *a, const void *b)
+{
+    return strcmp(((const batch_job *)a)->in, ((const batch_job *)b)->in);
+}
+
+static void drop_job(batch_job *j)
+{
+    free(j->in);
+    free(j->out);
+    free(j->error);
+}
+
+/* Sorted by input, duplicates of one input dropped; two inputs that would
+ * write the same output are an error. */
+static int plan_sort(batch_plan *p)
+{
+    size_t n = 0;
+    qsort(p->jobs, p->count, sizeof *p->jobs, cmp_in);
+    for (size_t i = 0; i < p->count; i++) {
+        if (n > 0 && strcmp(p->jobs[i].in, p->jobs[n - 1].in) == 0 &&
+            strcmp(p->jobs[i].out, p->jobs[n - 1].out) == 0) {
+            drop_job(&p->jobs[i]);
+            continue;
+        }
+        p->jobs[n++] = p->jobs[i];
+    }
+    p->count = n;
+    qsort(p->jobs, p->count, sizeof *p->jobs, cmp_out);
+    for (size_t i = 1; i < p->count; i++)
+        if (strcmp(p->jobs[i].out, p->jobs[i - 1].out) == 0) {
+            fprintf(stderr, "reflecta convert: %s and %s would both write %s\n", p->jobs[i - 1].in,
+                    p->jobs[i].in, p->jobs[i].out);
+            return -1;
+        }
+    qsort(p->jobs, p->count, sizeof *p->jobs, cmp_in);
+    return 0;
+}
+
+/* Keeps shard K of N: the jobs i (in input order) with i % N == K - 1. */
+static void plan_shard(batch_plan *p)
+{
+    size_t n = 0;
+    if (p->shard_n <= 1)
+        return;
+    for (size_t i = 0; i < p->count; i++) {
+        if (i % (size_t)p->shard_n == (size_t)(p->shard_k - 1))
+            p->jobs[n++] = p->jobs[i];
+        else
+            drop_job(&p->jobs[i]);
+    }
+    p->count = n;
+}
+
+/* mkdir -p of the directory part of path below the output directory. */
+static int make_parents(const char *path, size_t from)
+{
+    char buf[PATH_MAX];
+    snprintf(buf, sizeof buf, "%s", path);
+    for (char *s = buf + from + 1; (s = strchr(s, '/')) != NULL; s++) {
+        *s = 0;
+        if (mkdir(buf, 0777) != 0 && errno != EEXIST) {
+            fprintf(stderr, "reflecta convert: cannot create %s: %s\n", buf, strerror(errno));
+            return -1;
+        }
+        *s = '/';
+    }
+    return 0;
+}
+
+/* Removes "<name>.tmp<pid>" files a killed run left in dir, for pids no
+ * longer alive: only the writers' own temporaries, never an output. */
+static void clean_stale(const char *dir, const char *ext)
+{
+    DIR *d = opendir(dir);
+    struct dirent *e;
+    char pat[64];
+    snprintf(pat, sizeof pat, ".%s.tmp", ext);
+    if (!d)
+        return;
+    while ((e = readdir(d)) != NULL) {
+        char *t = strstr(e->d_name, pat), *end;
+        if (!t)
+            continue;
+        long pid = strtol(t + strlen(pat), &end, 10);
+        if (*end || pid <= 0 || (kill((pid_t)pid, 0) == 0 || errno != ESRCH))
+            continue;
+        char path[PATH_MAX];
+        if (snprintf(path, sizeof path, "%s/%s", dir, e->d_name) < (int)sizeof path)
+            remove(path);
+    }
+    closedir(d);
+}
+
+/* Resume: a complete output is skipped; every output's directory exists
+ * and holds no stale temporaries. */
+static int plan_resume(batch_plan *p)
+{
+    char last_dir[PATH_MAX] = "";
+    for (size_t i = 0; i < p->count; i++) {
+        batch_job *j = &p->jobs[i];
+        if (make_parents(j->out, strlen(p->out_dir)) < 0)
+            return -1;
+        const char *slash = strrchr(j->out, '/');
+        char dir[PATH_MAX];
+        snprintf(dir, sizeof dir, "%.*s", (int)(slash - j->out), j->out);
+        if (strcmp(dir, last_dir) != 0) {
+            clean_stale(dir, p->ext);
+            snprintf(last_dir, sizeof last_dir, "%s", dir);
+        }
+        if (!p->force && access(j->out, F_OK) == 0 && rf_export_check_file(j->out) == 0)
+            j->state = BATCH_SKIPPED;
+    }
+    return 0;
+}
+
+/* ---- the command ---- */
+
+static void plan_free(batch_plan *p)
+{
+    for (size_t i = 0; i < p->count; i++)
+        drop_job(&p->jobs[i]);
+    free(p->jobs);
+    free(p->pass);
+}
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+int cmd_convert_batch(int argc, char **argv)
+{
+    batch_plan p;
+    const char *lists[64];
+    char **inputs = calloc((size_t)argc, sizeof *inputs);
+    int n_lists = 0, n_inputs = 0, rc = CLI_USAGE;
+    memset(&p, 0, sizeof p);
+    p.pass = calloc((size_t)argc + 1, sizeof *p.pass);
+    long cores = sysconf(_SC_NPROCESSORS_ONLN);
+    p.jobs_max = cores > 0 ? (int)cores : 1;
+    if (!inputs || !p.pass) {
+        free(inputs);
+        free(p.pass);
+        fprintf(stderr, "reflecta convert: out of memory\n");
+        return CLI_FAIL;
+    }
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (strcmp(a, "--out-dir") == 0 || strcmp(a, "--to") == 0 || strcmp(a, "--jobs") == 0 ||
+            strcmp(a, "--shard") == 0 || strcmp(a, "--list") == 0) {
+            if (!v) {
+                cli_usage_error("convert", "%s needs a value", a);
+                goto done;
+            }
+            i++;
+            if (strcmp(a, "--out-dir") == 0) {
+                p.out_dir = v;
+            } else if (strcmp(a, "--to") == 0) {
+                p.ext = v[0] == '.' ? v + 1 : v;
+            } else if (strcmp(a, "--jobs") == 0) {
+                char *end;
+                long j = strtol(v, &end, 10);
+                if (!*v || *end || j < 1 || j > 1024) {
+                    cli_usage_error("convert", "--jobs needs a count 1..1024, not '%s'", v);
+                    goto done;
+                }
+                p.jobs_max = (int)j;
+            } else if (strcmp(a, "--shard") == 0) {
+                char tail;
+                if (sscanf(v, "%d/%d%c", &p.shard_k, &p.shard_n, &tail) != 2 || p.shard_n < 1 ||
+                    p.shard_k < 1 || p.shard_k > p.shard_n) {
+                    cli_usage_error("convert", "--shard needs K/N with 1 <= K <= N, not '%s'", v);
+                    goto done;
+                }
+            } else if (n_lists < 64) {
+                lists[n_lists++] = v;
+            } else {
+                cli_usage_error("convert", "at most 64 --list files");
+                goto done;
+            }
+        } else if (strcmp(a, "--force") == 0) {
+            p.force = 1;
+        } else if (strcmp(a, "-q") == 0 || strcmp(a, "--quiet") == 0) {
+            p.quiet = 1;
+        } else if (a[0] == '-' && a[1]) {
+            p.pass[p.pass_count++] = argv[i];
+            if (takes_value(a) && v)
+                p.pass[p.pass_count++] = argv[++i];
+        } else {
+            inputs[n_inputs++] = argv[i];
+        }
+    }
+    if (!p.out_dir) {
+        cli_usage_error("convert", "a batch (--to, --jobs, --shard, --list) needs --out-dir DIR");
+        goto done;
+    }
+    if (!p.ext) {
+        cli_usage_error("convert",
+                        "--out-dir needs --to EXT, the output format (fbx, bvh, glb, ...)");
+        goto done;
+    }
+    char probe[64];
+    snprintf(probe, sizeof probe, "x.%s", p.ext);
+    rf_format ofmt = rf_format_from_path(probe);
+    if (ofmt == RF_FMT_UNKNOWN) {
+        cli_usage_error("convert", "unknown output format '%s'", p.ext);
+        goto done;
+    }
+    if (n_inputs == 0 && n_lists == 0) {
+        cli_usage_error("convert", "--out-dir needs inputs: files, directories, globs or --list");
+        goto done;
+    }
+    rc = CLI_FAIL;
+    if (mkdir(p.out_dir, 0777) != 0 && errno != EEXIST) {
+        fprintf(stderr, "reflecta convert: cannot create %s: %s\n", p.out_dir, strerror(errno));
+        goto done;
+    }
+    char out_real[PATH_MAX];
+    if (!realpath(p.out_dir, out_real)) {
+        fprintf(stderr, "reflecta convert: %s: %s\n", p.out_dir, strerror(errno));
+        goto done;
+    }
+    for (int i = 0; i < n_inputs; i++)
+        if (expand_input(&p, inputs[i], out_real) < 0)
+            goto done;
+    for (int i = 0; i < n_lists; i++)
+        if (read_list(&p, lists[i], out_real) < 0)
+            goto done;
+    if (plan_sort(&p) < 0)
+        goto done;
+    plan_shard(&p);
+    if (plan_resume(&p) < 0)
+        goto done;
+    p.progress = !p.quiet && isatty(STDERR_FILENO);
+    double t0 = now_s();
+    int run = batch_run(&p);
+    rc = batch_report(&p, now_s() - t0, run < 0);
+done:
+    free(inputs);
+    plan_free(&p);
+    return rc;
+}
