@@ -103,7 +103,7 @@ fi
 "$BIN" convert "$TMP/in" --out-dir "$OUT" --to fbx --jobs 2 --mesh none >"$TMP/run2.log" 2>&1
 rc=$?
 res=$(fbx_ok "$OUT")
-tmps=$(find "$OUT" -name '*.tmp*' | wc -l)
+tmps=$(find "$OUT" \( -name '*.tmp*' -o -name '.*' \) -type f | wc -l)
 summary=$(grep '^convert:' "$TMP/run2.log")
 skipped=$(sed -n 's/.* \([0-9]*\) skipped.*/\1/p' <<<"$summary")
 if [ "$rc" != 1 ] || [ "$(echo "$res" | head -1)" != $((total - 1)) ] || [ "$(echo "$res" | wc -l)" != 1 ] ||

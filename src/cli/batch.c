@@ -271,46 +271,61 @@ static int make_parents(const char *path, size_t from)
     return 0;
 }
 
-/* Removes "<name>.tmp<pid>" files a killed run left in dir, for pids no
- * longer alive: only the writers' own temporaries, never an output. */
-static void clean_stale(const char *dir, const char *ext)
+/* glob(3) pattern text for s: its metacharacters escaped. */
+static void glob_escape(char *out, size_t cap, const char *s, size_t n)
 {
-    DIR *d = opendir(dir);
-    struct dirent *e;
-    char pat[64];
-    snprintf(pat, sizeof pat, ".%s.tmp", ext);
-    if (!d)
-        return;
-    while ((e = readdir(d)) != NULL) {
-        char *t = strstr(e->d_name, pat), *end;
-        if (!t)
-            continue;
-        long pid = strtol(t + strlen(pat), &end, 10);
-        if (*end || pid <= 0 || (kill((pid_t)pid, 0) == 0 || errno != ESRCH))
-            continue;
-        char path[PATH_MAX];
-        if (snprintf(path, sizeof path, "%s/%s", dir, e->d_name) < (int)sizeof path)
-            remove(path);
+    size_t k = 0;
+    for (size_t i = 0; i < n && k + 2 < cap; i++) {
+        if (strchr("*?[]\\", s[i]))
+            out[k++] = '\\';
+        out[k++] = s[i];
     }
-    closedir(d);
+    out[k] = 0;
+}
+
+void batch_remove_temps(const char *out, int only_dead)
+{
+    char dir[PATH_MAX], base[PATH_MAX], pat[3 * PATH_MAX];
+    const char *slash = strrchr(out, '/');
+    size_t dl = slash ? (size_t)(slash - out) : 1;
+    glob_escape(dir, sizeof dir, slash ? out : ".", dl);
+    glob_escape(base, sizeof base, slash ? slash + 1 : out, strlen(slash ? slash + 1 : out));
+    /* The writers' temporaries: ".NAME.XXXXXX" (io.c) and "NAME.tmp<pid>"
+     * (rf_export_write_file). Output names are one job's each, so these
+     * are that job's: a run killed before, or a worker stopped now. */
+    for (int form = 0; form < 2; form++) {
+        glob_t g;
+        if (form == 0)
+            snprintf(pat, sizeof pat, "%s/.%s.??????", dir, base);
+        else
+            snprintf(pat, sizeof pat, "%s/%s.tmp*", dir, base);
+        if (glob(pat, 0, NULL, &g) != 0)
+            continue;
+        for (size_t i = 0; i < g.gl_pathc; i++) {
+            if (form == 1) {
+                char *end;
+                const char *t = strrchr(g.gl_pathv[i], '.');
+                if (strncmp(t, ".tmp", 4) != 0)
+                    continue;
+                long pid = strtol(t + 4, &end, 10);
+                if (*end || pid <= 0 || (only_dead && (kill((pid_t)pid, 0) == 0 || errno != ESRCH)))
+                    continue;
+            }
+            remove(g.gl_pathv[i]);
+        }
+        globfree(&g);
+    }
 }
 
 /* Resume: a complete output is skipped; every output's directory exists
  * and holds no stale temporaries. */
 static int plan_resume(batch_plan *p)
 {
-    char last_dir[PATH_MAX] = "";
     for (size_t i = 0; i < p->count; i++) {
         batch_job *j = &p->jobs[i];
         if (make_parents(j->out, strlen(p->out_dir)) < 0)
             return -1;
-        const char *slash = strrchr(j->out, '/');
-        char dir[PATH_MAX];
-        snprintf(dir, sizeof dir, "%.*s", (int)(slash - j->out), j->out);
-        if (strcmp(dir, last_dir) != 0) {
-            clean_stale(dir, p->ext);
-            snprintf(last_dir, sizeof last_dir, "%s", dir);
-        }
+        batch_remove_temps(j->out, 1);
         if (!p->force && access(j->out, F_OK) == 0 && rf_export_check_file(j->out) == 0)
             j->state = BATCH_SKIPPED;
     }

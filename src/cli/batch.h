@@ -42,6 +42,9 @@ int batch_wanted(int argc, char **argv);
 /* The whole batch: parse, plan, run, report. A CLI_* code. */
 int cmd_convert_batch(int argc, char **argv);
 
+/* Removes the writers' temporaries of output out (batch.c); only_dead:
+ * the pid-named ones only when that process is gone. */
+void batch_remove_temps(const char *out, int only_dead);
 /* batch_run.c: runs the TODO jobs of plan; 0, or -1 when interrupted or
  * an option was refused (message printed). */
 int batch_run(batch_plan *plan);

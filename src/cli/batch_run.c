@@ -10,7 +10,8 @@
  * output is written to a temporary file and renamed into place by the
  * writer, so an output is either complete or absent; on SIGINT/SIGTERM the
  * workers are stopped and their temporaries removed, and a run killed
- * harder leaves temporaries that the next run removes (batch.c).
+ * harder leaves temporaries that the next run of the same outputs removes
+ * (batch_remove_temps).
  */
 #include <errno.h>
 #include <fcntl.h>
@@ -150,14 +151,11 @@ static char *batch_message(const batch_slot *s, int status)
     return strdup(buf);
 }
 
-/* A worker stopped by a signal leaves its temporary: OUT.tmp<pid> (and a
- * several-body BVH's <stem>.body<k>.bvh.tmp<pid>; batch.c's sweep of dead
- * pids removes those on the next run). */
+/* A worker stopped by a signal leaves its temporaries. */
 static void batch_remove_tmp(const batch_job *j, pid_t pid)
 {
-    char tmp[4200];
-    snprintf(tmp, sizeof tmp, "%s.tmp%ld", j->out, (long)pid);
-    remove(tmp);
+    (void)pid;
+    batch_remove_temps(j->out, 0);
 }
 
 static void batch_bar(const batch_plan *p, size_t done, size_t failed, size_t todo, double t0,
