@@ -7,14 +7,19 @@ SAN     ?= $(BUILD)/san
 JOBS    ?= $(shell nproc 2>/dev/null || echo 2)
 CMAKE   ?= cmake
 SOURCE  ?= synthetic
+PREFIX  ?= /usr/local
 
-.PHONY: all deps deps-test configure test check-format format demo bench fuzz clean help
+.PHONY: all install deps deps-test configure test check-format format demo bench fuzz clean help
 
 all: deps configure
 	$(CMAKE) --build $(BUILD) -j$(JOBS)
 
+install: all
+	$(CMAKE) --install $(BUILD) --prefix $(PREFIX)
+
 help:
 	@echo "make          build build/reflecta (installs missing build packages)"
+	@echo "make install  install the library, headers, reflecta.pc and the CMake package (PREFIX=/usr/local)"
 	@echo "make test     sanitizer build + every test (installs test peers)"
 	@echo "make demo     build and run the main job on built-in data"
 	@echo "make bench    benchmarks (results in bench/*/RESULTS.md)"

@@ -8,6 +8,10 @@ set(RF_BENCHES
     view)
 
 foreach(name ${RF_BENCHES})
+  rf_needs_stages(bench_${name} built)
+  if(NOT built)
+    continue()
+  endif()
   add_executable(bench_${name} ${CMAKE_CURRENT_SOURCE_DIR}/${name}/bench_${name}.c)
   target_compile_options(bench_${name} PRIVATE ${RF_WARNINGS})
   target_link_libraries(bench_${name} PRIVATE reflecta)

@@ -14,15 +14,21 @@ static const cli_command commands[] = {
     {"convert", cmd_convert, "convert a take between formats (by extension)", cmd_convert_help},
     {"filters", cmd_filters, "list the noise filters, their parameters and defaults; check a chain",
      cmd_filters_help},
+#if RF_HAVE_VOICE
     {"voice-test", cmd_voice_test, "print the voice commands heard in a WAV file or the microphone",
      cmd_voice_test_help},
     {"say", cmd_say, "speak text with espeak-ng and print its viseme sequence", cmd_say_help},
+#endif
+#if RF_HAVE_LIVE
     {"serve", cmd_serve, "run the live acquisition loop: source -> filters -> clients, record",
      cmd_serve_help},
     {"record", cmd_record, "record a live source to a take (headless)", cmd_record_help},
     {"tap", cmd_tap, "connect to a server and print the stream", cmd_tap_help},
+#endif
+#if RF_HAVE_VIEW
     {"view", cmd_view, "the native viewer: an avatar posed live, rendered images back",
      cmd_view_help},
+#endif
 };
 
 #define COMMAND_COUNT (sizeof commands / sizeof commands[0])
