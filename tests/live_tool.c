@@ -94,12 +94,12 @@ static int cmd_client(int argc, char **argv)
     }
     if (!c)
         return fail("connect");
-    int64_t until = rf_mono_ns() + (int64_t)(timeout_s * 1e9);
+    int64_t until = rf_protocol_mono_ns() + (int64_t)(timeout_s * 1e9);
     if (stall) {
         /* Never read: wait for the server to hang up (or the time limit). */
         printf("stalled\n");
         fflush(stdout);
-        while (rf_mono_ns() < until) {
+        while (rf_protocol_mono_ns() < until) {
             struct pollfd p = {rf_client_fd(c), 0, 0};
             if (poll(&p, 1, 100) > 0 && (p.revents & (POLLHUP | POLLERR)))
                 break;
@@ -117,7 +117,7 @@ static int cmd_client(int argc, char **argv)
     }
     long long first = -1, last = -1, gaps = 0, disorder = 0, frames = 0;
     int sent_images = 0, rc = 0;
-    while (rf_mono_ns() < until) {
+    while (rf_protocol_mono_ns() < until) {
         rf_client_event ev;
         int r = rf_client_next(c, &ev, 100);
         if (r == 0)
@@ -457,16 +457,16 @@ static int cmd_fuzz_stream(int argc, char **argv)
                 buf[k] = (uint8_t)fz();
             break;
         case 1: /* a length over the limit */
-            rf_le32_put(buf, 0x7fffffffu);
+            rf_protocol_le32_put(buf, 0x7fffffffu);
             n = 4;
             break;
         case 2: /* an image record over the limit */
-            rf_le32_put(buf, 0xffffffffu);
+            rf_protocol_le32_put(buf, 0xffffffffu);
             n = 4;
             break;
         case 3: { /* garbage protobuf with a right length */
             uint32_t len = 1 + fz() % 200;
-            rf_le32_put(buf, len);
+            rf_protocol_le32_put(buf, len);
             for (uint32_t k = 0; k < len; k++)
                 buf[4 + k] = (uint8_t)fz();
             n = 4 + len;
@@ -474,7 +474,7 @@ static int cmd_fuzz_stream(int argc, char **argv)
         }
         case 4: { /* an image whose header lies about its size */
             rf_image_header h = {64, 64, RF_PIX_BGRA8, 1, 0};
-            rf_le32_put(buf, (RF_IMAGE_HEADER_SIZE + 100) | RF_PROTOCOL_IMAGE_BIT);
+            rf_protocol_le32_put(buf, (RF_IMAGE_HEADER_SIZE + 100) | RF_PROTOCOL_IMAGE_BIT);
             rf_image_header_pack(buf + 4, &h);
             n = 4 + RF_IMAGE_HEADER_SIZE + 100;
             memset(buf + 4 + RF_IMAGE_HEADER_SIZE, 0x55, 100);
@@ -503,13 +503,13 @@ static int cmd_fuzz_stream(int argc, char **argv)
             break;
         }
         default: /* a record cut short, then the connection closes */
-            rf_le32_put(buf, 1000);
+            rf_protocol_le32_put(buf, 1000);
             n = 4 + fz() % 100;
             break;
         }
         size_t off = 0;
-        int64_t until = rf_mono_ns() + 1000000000;
-        while (off < n && rf_mono_ns() < until) {
+        int64_t until = rf_protocol_mono_ns() + 1000000000;
+        while (off < n && rf_protocol_mono_ns() < until) {
             long w = rf_conn_write(&conn, buf + off, n - off);
             if (w < 0)
                 break;
@@ -536,7 +536,7 @@ static int cmd_encode_sample(int argc, char **argv)
         return fail("source");
     const rf_take_meta *meta = rf_source_meta(src);
     rf_frame_init(&f, meta->joint_count);
-    int64_t now = rf_mono_ns();
+    int64_t now = rf_protocol_mono_ns();
     rf_source_poll(src, &f, now);
     rf_message m;
     rf_message_init(&m, RF_MSG_FRAME);
@@ -730,15 +730,15 @@ static int cmd_voice_client(int argc, char **argv)
     uint8_t *buf = malloc(cap);
     long long frames = 0, voice = 0, visemes = 0, records = 0;
     int rc = 0;
-    int64_t until = rf_mono_ns() + (int64_t)(timeout_s * 1e9);
-    while (buf && rf_mono_ns() < until) {
+    int64_t until = rf_protocol_mono_ns() + (int64_t)(timeout_s * 1e9);
+    while (buf && rf_protocol_mono_ns() < until) {
         struct pollfd p = {conn.in_fd, POLLIN, 0};
         if (poll(&p, 1, 100) <= 0)
             continue;
         long n = rf_conn_read(&conn, buf + have, cap - have);
         if (n < 0)
             break; /* the server closed */
-        int64_t recv = rf_mono_ns();
+        int64_t recv = rf_protocol_mono_ns();
         have += (size_t)n;
         size_t at = 0;
         while (have - at >= 4) {

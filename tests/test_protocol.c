@@ -51,7 +51,7 @@ static void test_frame_roundtrip(void)
     const rf_take_meta *meta = rf_source_meta(src);
     REQUIRE(rf_frame_init(&f, meta->joint_count) == 0);
     REQUIRE(rf_frame_init(&g, meta->joint_count) == 0);
-    int64_t t0 = rf_mono_ns();
+    int64_t t0 = rf_protocol_mono_ns();
     for (int n = 0; n < 5; n++)
         REQUIRE(rf_source_poll(src, &f, t0 + (int64_t)n * 40000000) == 1);
     f.bodies[1].joints[3].flags |= RF_JOINT_FILLED;
@@ -296,7 +296,7 @@ static void test_damaged_messages(void)
     const rf_take_meta *meta = rf_source_meta(src);
     REQUIRE(rf_frame_init(&f, meta->joint_count) == 0);
     REQUIRE(rf_frame_init(&g, 8) == 0); /* fewer joints than sent: the rest is dropped */
-    REQUIRE(rf_source_poll(src, &f, rf_mono_ns()) == 1);
+    REQUIRE(rf_source_poll(src, &f, rf_protocol_mono_ns()) == 1);
     rf_message m, out;
     rf_message_init(&m, RF_MSG_FRAME);
     uint8_t *data;

@@ -64,15 +64,15 @@ static void live_vs_offline(const rf_take *take, const char *rig, fk_err *live, 
     double *le = malloc(take->count * RF_KJ_COUNT * sizeof *le);
     double *oe = malloc(take->count * RF_KJ_COUNT * sizeof *oe);
     size_t ln = 0, on = 0, sample = 0;
-    rf_live_solver *ls = NULL;
+    rf_solve_live *ls = NULL;
     rf_motion m;
     *twisted = 0;
-    CHECK(rf_live_solver_create(&ls, &take->meta, rig, NULL) == 0);
+    CHECK(rf_solve_live_create(&ls, &take->meta, rig, NULL) == 0);
     CHECK(rf_solve_body(&m, take, id, rig, NULL) == 0);
     for (size_t f = 0; ls && le && oe && f < take->count; f++) {
         rf_pose pose;
         const rf_frame *fr = &take->frames[f];
-        int rc = rf_live_solver_update(ls, fr, id, &pose);
+        int rc = rf_solve_live_update(ls, fr, id, &pose);
         CHECK(rc >= 0);
         if (rc != 1)
             continue;
@@ -84,7 +84,7 @@ static void live_vs_offline(const rf_take *take, const char *rig, fk_err *live, 
         if (!body)
             continue;
         if (sample >= WARMUP) {
-            ln += pose_errors(rf_live_solver_rig(ls), &pose, body, le + ln);
+            ln += pose_errors(rf_solve_live_rig(ls), &pose, body, le + ln);
             rf_pose op;
             rf_motion_pose(&m, sample, &op);
             on += pose_errors(&m.rig, &op, body, oe + on);
@@ -95,7 +95,7 @@ static void live_vs_offline(const rf_take *take, const char *rig, fk_err *live, 
                 an++;
             }
         }
-        for (size_t b = 1; b < rf_live_solver_rig(ls)->count; b++)
+        for (size_t b = 1; b < rf_solve_live_rig(ls)->count; b++)
             if (fabsf(pose.local[b].w) < 0.995f)
                 (*twisted)++;
         sample++;
@@ -105,7 +105,7 @@ static void live_vs_offline(const rf_take *take, const char *rig, fk_err *live, 
     *offline = summarize(oe, on);
     *angle = an ? asum / (double)an : 0.0;
     rf_motion_dispose(&m);
-    rf_live_solver_free(ls);
+    rf_solve_live_free(ls);
     free(le);
     free(oe);
 }
@@ -172,14 +172,14 @@ static void test_restarts(void)
     rf_take take;
     REQUIRE(read_take(&take, "Ges01_wavehand.csv") == 0);
     REQUIRE(take.count > 40);
-    rf_live_solver *ls;
-    REQUIRE(rf_live_solver_create(&ls, &take.meta, "mecanim", NULL) == 0);
+    rf_solve_live *ls;
+    REQUIRE(rf_solve_live_create(&ls, &take.meta, "mecanim", NULL) == 0);
     rf_pose pose;
     uint64_t id = take.frames[0].bodies[0].id;
     for (size_t f = 0; f < 40; f++)
-        CHECK(rf_live_solver_update(ls, &take.frames[f], 0, &pose) == 1);
-    CHECK(rf_live_solver_body(ls) == id);
-    float scale = rf_live_solver_scale(ls);
+        CHECK(rf_solve_live_update(ls, &take.frames[f], 0, &pose) == 1);
+    CHECK(rf_solve_live_body(ls) == id);
+    float scale = rf_solve_live_scale(ls);
     CHECK(scale > 0.5f && scale < 2.0f);
 
     /* No body: 0, pose untouched. */
@@ -187,29 +187,29 @@ static void test_restarts(void)
     REQUIRE(rf_frame_init(&empty, RF_KJ_COUNT) == 0);
     empty.flags = RF_FRAME_BODY;
     pose.root = rf_vec3_make(9, 9, 9);
-    CHECK(rf_live_solver_update(ls, &empty, 0, &pose) == 0);
+    CHECK(rf_solve_live_update(ls, &empty, 0, &pose) == 0);
     CHECK(pose.root.x == 9.0f);
     /* A body id not in the frame: 0. */
-    CHECK(rf_live_solver_update(ls, &take.frames[40], id + 1, &pose) == 0);
+    CHECK(rf_solve_live_update(ls, &take.frames[40], id + 1, &pose) == 0);
 
     /* Another performer: the solver follows the new id. */
     rf_frame other;
     REQUIRE(rf_frame_init(&other, RF_KJ_COUNT) == 0);
     rf_frame_copy(&other, &take.frames[41]);
     other.bodies[0].id = id + 7;
-    CHECK(rf_live_solver_update(ls, &other, 0, &pose) == 1);
-    CHECK(rf_live_solver_body(ls) == id + 7);
+    CHECK(rf_solve_live_update(ls, &other, 0, &pose) == 1);
+    CHECK(rf_solve_live_body(ls) == id + 7);
     /* A step back in time and a gap still solve. */
-    CHECK(rf_live_solver_update(ls, &take.frames[2], 0, &pose) == 1);
+    CHECK(rf_solve_live_update(ls, &take.frames[2], 0, &pose) == 1);
     other.t_us = take.frames[2].t_us + 5000000;
-    CHECK(rf_live_solver_update(ls, &other, 0, &pose) == 1);
-    for (size_t b = 0; b < rf_live_solver_rig(ls)->count; b++)
+    CHECK(rf_solve_live_update(ls, &other, 0, &pose) == 1);
+    for (size_t b = 0; b < rf_solve_live_rig(ls)->count; b++)
         CHECK(fabsf(rf_quat_length(pose.local[b]) - 1.0f) < 1e-3f);
-    rf_live_solver_reset(ls);
-    CHECK(rf_live_solver_body(ls) == 0);
+    rf_solve_live_reset(ls);
+    CHECK(rf_solve_live_body(ls) == 0);
     rf_frame_dispose(&other);
     rf_frame_dispose(&empty);
-    rf_live_solver_free(ls);
+    rf_solve_live_free(ls);
     rf_take_dispose(&take);
 }
 
@@ -229,9 +229,9 @@ static void test_head_from_face(void)
             take.frames[take.count - 1].t_us += k * span;
         }
     rf_take_dispose(&one);
-    rf_live_solver *ls;
-    REQUIRE(rf_live_solver_create(&ls, &take.meta, "mecanim", NULL) == 0);
-    int head = rf_rig_find(rf_live_solver_rig(ls), "Head");
+    rf_solve_live *ls;
+    REQUIRE(rf_solve_live_create(&ls, &take.meta, "mecanim", NULL) == 0);
+    int head = rf_rig_find(rf_solve_live_rig(ls), "Head");
     REQUIRE(head > 0);
     double sxy = 0, sxx = 0, syy = 0;
     size_t n = 0;
@@ -242,7 +242,7 @@ static void test_head_from_face(void)
         fr->face.has_head = 1;
         fr->face.head_rot = rf_quat_from_axis_angle(rf_vec3_make(0, 1, 0), (float)yaw);
         rf_pose pose;
-        CHECK(rf_live_solver_update(ls, fr, 0, &pose) == 1);
+        CHECK(rf_solve_live_update(ls, fr, 0, &pose) == 1);
         rf_quat q = pose.local[head];
         double got = 2.0 * atan2((double)q.y, (double)q.w); /* its turn about the neck */
         if (fr->t_us - take.frames[0].t_us > 5500000) {
@@ -256,7 +256,7 @@ static void test_head_from_face(void)
     printf("  head yaw: correlation %.3f, gain %.2f over %zu frames\n", r, gain, n);
     CHECK(r > 0.9);
     CHECK(gain > 0.7 && gain < 1.3);
-    rf_live_solver_free(ls);
+    rf_solve_live_free(ls);
     rf_take_dispose(&take);
 }
 
@@ -264,11 +264,11 @@ static void test_bad_arguments(void)
 {
     rf_take_meta meta;
     rf_take_meta_init_kinect(&meta);
-    rf_live_solver *ls = NULL;
-    CHECK(rf_live_solver_create(&ls, &meta, "no-such-rig", NULL) == RF_EINVAL);
-    CHECK(rf_live_solver_create(&ls, &meta, "custom", NULL) == RF_EINVAL);
+    rf_solve_live *ls = NULL;
+    CHECK(rf_solve_live_create(&ls, &meta, "no-such-rig", NULL) == RF_EINVAL);
+    CHECK(rf_solve_live_create(&ls, &meta, "custom", NULL) == RF_EINVAL);
     meta.joint_set = RF_JOINTS_CUSTOM;
-    CHECK(rf_live_solver_create(&ls, &meta, "mecanim", NULL) == RF_EINVAL);
+    CHECK(rf_solve_live_create(&ls, &meta, "mecanim", NULL) == RF_EINVAL);
     CHECK(ls == NULL);
 }
 

@@ -54,7 +54,7 @@ static void test_addresses(void)
 
 static int64_t now_ms(void)
 {
-    return rf_mono_ns() / 1000000;
+    return rf_protocol_mono_ns() / 1000000;
 }
 
 static void pause_ms(long ms)

@@ -200,7 +200,7 @@ static double bench_images(const char *kind, int count, uint32_t w, uint32_t h)
     for (size_t i = 0; i < bytes; i++)
         px[i] = (uint8_t)(i * 31);
     rf_image_header ih = {w, h, RF_PIX_BGRA8, 0, 0};
-    int64_t t0 = rf_mono_ns();
+    int64_t t0 = rf_protocol_mono_ns();
     for (int i = 0; i < count; i++) {
         ih.seq = (uint64_t)i;
         if (rf_client_send_image(c, &ih, px, 10000) < 0)
@@ -211,7 +211,7 @@ static double bench_images(const char *kind, int count, uint32_t w, uint32_t h)
     int64_t t1 = t0;
     for (int k = 0; k < 5000; k++) {
         rf_server_stats_get(b.server, &st);
-        t1 = rf_mono_ns();
+        t1 = rf_protocol_mono_ns();
         if (st.images >= (uint64_t)count)
             break;
         struct timespec ts = {0, 100000};
@@ -231,12 +231,12 @@ static double bench_memcpy(size_t bytes, int count)
     uint8_t *a = malloc(bytes), *b = malloc(bytes);
     memset(a, 1, bytes);
     memset(b, 2, bytes);
-    int64_t t0 = rf_mono_ns();
+    int64_t t0 = rf_protocol_mono_ns();
     for (int i = 0; i < count; i++) {
         memcpy(i % 2 ? a : b, i % 2 ? b : a, bytes);
         a[i % bytes] = (uint8_t)i; /* keep the copies observable */
     }
-    int64_t t1 = rf_mono_ns();
+    int64_t t1 = rf_protocol_mono_ns();
     volatile uint8_t sink = a[bytes / 2] ^ b[bytes / 3];
     (void)sink;
     free(a);

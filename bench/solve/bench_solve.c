@@ -2,7 +2,7 @@
  * bench_solve.c - the cost of the bone solve per frame, live and whole
  * take, on a real capture (default tests/data/Ges01_wavehand.csv):
  *
- *   live      rf_live_solver_update for every frame (rest pose from the
+ *   live      rf_solve_live_update for every frame (rest pose from the
  *             first 5 s, a 0.5 s window solved per frame): the VMC path
  *   single    rf_solve_body on a take of the one frame, per frame: the
  *             baseline (the viewer's live path before the live solver)
@@ -54,17 +54,17 @@ static double median(double *v, int n)
 
 static int pass_live(const rf_take *take, const char *rig, double *ns, double *cpu)
 {
-    rf_live_solver *ls;
-    int err = rf_live_solver_create(&ls, &take->meta, rig, NULL);
+    rf_solve_live *ls;
+    int err = rf_solve_live_create(&ls, &take->meta, rig, NULL);
     if (err < 0)
         return err;
     rf_pose pose;
     double t0 = now_ns(), c0 = cpu_ns();
     for (size_t f = 0; f < take->count && err >= 0; f++)
-        err = rf_live_solver_update(ls, &take->frames[f], 0, &pose);
+        err = rf_solve_live_update(ls, &take->frames[f], 0, &pose);
     *ns = (now_ns() - t0) / (double)take->count;
     *cpu = (cpu_ns() - c0) / (double)take->count;
-    rf_live_solver_free(ls);
+    rf_solve_live_free(ls);
     return err < 0 ? err : 0;
 }
 

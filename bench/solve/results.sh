@@ -290,7 +290,7 @@ $(feet)
 
 | path | µs per frame |
 |---|---:|
-| live solver (\`rf_live_solver_update\`) | $(us live_ns) |
+| live solver (\`rf_solve_live_update\`) | $(us live_ns) |
 | one-frame take per frame (baseline) | $(us single_ns) |
 | whole take (\`rf_solve_body\`, per frame) | $(us take_ns) |
 

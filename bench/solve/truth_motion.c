@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 /* One joint: name, parent (index in this table, -1 root), offset in
  * metres, and whether an End Site follows it (with that offset). */

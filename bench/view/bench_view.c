@@ -50,7 +50,7 @@ static void die(const char *what)
 /* Writes all of buf, waiting for the socket (bounded). */
 static int write_all(const rf_conn *c, const uint8_t *buf, size_t len)
 {
-    int64_t until = rf_mono_ns() + 2000000000LL;
+    int64_t until = rf_protocol_mono_ns() + 2000000000LL;
     while (len) {
         long n = rf_conn_write(c, buf, len);
         if (n < 0)
@@ -58,7 +58,7 @@ static int write_all(const rf_conn *c, const uint8_t *buf, size_t len)
         buf += n;
         len -= (size_t)n;
         if (len) {
-            if (rf_mono_ns() > until)
+            if (rf_protocol_mono_ns() > until)
                 return -1;
             struct pollfd p = {c->out_fd, POLLOUT, 0};
             poll(&p, 1, 10);
@@ -142,18 +142,19 @@ static void e2e(int width, int height, float fps, double seconds, e2e_result *re
     if (!sent_t || !sent_ns || !res->lat || !in)
         die("memory");
     uint64_t seq = 0;
-    int64_t start = rf_mono_ns(), end = start + (int64_t)(seconds * 1e9), first = 0, last = 0;
-    while (rf_mono_ns() < end) {
-        int64_t now = rf_mono_ns(), due = rf_source_due_ns(src);
+    int64_t start = rf_protocol_mono_ns(), end = start + (int64_t)(seconds * 1e9), first = 0,
+            last = 0;
+    while (rf_protocol_mono_ns() < end) {
+        int64_t now = rf_protocol_mono_ns(), due = rf_source_due_ns(src);
         int wait = due > now ? (int)((due - now) / 1000000) : 0;
         struct pollfd p = {c.in_fd, POLLIN, 0};
         poll(&p, 1, wait > 50 ? 50 : wait);
-        now = rf_mono_ns();
+        now = rf_protocol_mono_ns();
         if (now >= rf_source_due_ns(src) && rf_source_poll(src, &f, now) == 1 && nsent < cap) {
             rf_message fm;
             rf_message_init(&fm, RF_MSG_FRAME);
             fm.seq = seq++;
-            fm.send_mono_ns = rf_mono_ns();
+            fm.send_mono_ns = rf_protocol_mono_ns();
             if (rf_protocol_encode(&rec, &rec_len, 0, &fm, &f, meta) < 0)
                 die("encode");
             sent_t[nsent] = f.t_us;
@@ -172,7 +173,7 @@ static void e2e(int width, int height, float fps, double seconds, e2e_result *re
                 break;
             in_len += (size_t)n;
         }
-        int64_t at = rf_mono_ns();
+        int64_t at = rf_protocol_mono_ns();
         size_t off = 0;
         while (in_len - off >= 4) {
             uint32_t word = rf_le32_get(in + off);
@@ -247,13 +248,13 @@ static void render_row(int w, int h, int frames)
         t += 33333334;
         if (rf_source_poll(src, &f, t) != 1)
             die("source poll");
-        int64_t a = rf_mono_ns();
+        int64_t a = rf_protocol_mono_ns();
         if (rf_view_set_frame(v, rf_source_meta(src), &f) < 0)
             die("pose");
-        int64_t b = rf_mono_ns();
+        int64_t b = rf_protocol_mono_ns();
         if (rf_view_render(v, px) < 0)
             die("render");
-        int64_t c = rf_mono_ns();
+        int64_t c = rf_protocol_mono_ns();
         if (i >= 0) {
             pose_ns += b - a;
             render_ns += c - b;

@@ -4,7 +4,8 @@
  * Every fallible call in libreflecta returns an int: 0 on success or one
  * of the negative RF_E* codes below. The detail of the last failure on
  * the calling thread (a message naming the file and position) is kept in
- * thread-local storage and read with rf_error_last().
+ * thread-local storage and read with rf_error_last(). Code that reports
+ * errors itself (a plug-in, a module) sets them with reflecta/sys/error.h.
  */
 #ifndef REFLECTA_ERROR_H
 #define REFLECTA_ERROR_H
@@ -57,26 +58,6 @@ RF_EXTERN const rf_error *rf_error_last(void);
 
 /* Clears the last error of this thread. */
 RF_EXTERN void rf_error_clear(void);
-
-/*
- * Records an error and returns code, so a caller can write
- * `return rf_error_set(RF_EPARSE, path, line, col, "...", ...);`.
- * where may be NULL. line/column 0 mean "not applicable".
- */
-RF_EXTERN int rf_error_set(int code, const char *where, long line, long column, const char *fmt,
-                           ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 5, 6)))
-#endif
-    ;
-
-/* Like rf_error_set but with a byte offset instead of line:column. */
-RF_EXTERN int rf_error_set_offset(int code, const char *where, long long offset, const char *fmt,
-                                  ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 4, 5)))
-#endif
-    ;
 
 /*
  * Formats the last error as one line: "file:line:col: message",

@@ -68,6 +68,9 @@ RF_EXTERN int rf_kinect_joint_from_name(const char *name);
 RF_EXTERN int rf_kinect_joint_parent(int joint);
 /* 1 for the leaves that carry no orientation (Head, Feet, HandTips, Thumbs). */
 RF_EXTERN int rf_kinect_joint_is_leaf(int joint);
+/* Kinect joint that mirrors joint (ShoulderLeft <-> ShoulderRight ...);
+ * centre joints map to themselves; -1 when out of range. */
+RF_EXTERN int rf_kinect_joint_mirror(int joint);
 /* FaceShapeAnimations name ("JawOpen", ...), NULL when out of range. */
 RF_EXTERN const char *rf_kinect_face_unit_name(int unit);
 /* The same names as an array, in FaceShapeAnimations order. */

@@ -150,11 +150,11 @@ RF_EXTERN int rf_protocol_encode_into(uint8_t *buf, size_t cap, size_t *len, con
 RF_EXTERN int rf_protocol_decode(rf_message *out, rf_frame *frame, const uint8_t *data, size_t len);
 
 /* Little-endian 32-bit helpers for the framing. */
-RF_EXTERN void rf_le32_put(uint8_t *p, uint32_t v);
+RF_EXTERN void rf_protocol_le32_put(uint8_t *p, uint32_t v);
 RF_EXTERN uint32_t rf_le32_get(const uint8_t *p);
 
 /* CLOCK_MONOTONIC in nanoseconds. */
-RF_EXTERN int64_t rf_mono_ns(void);
+RF_EXTERN int64_t rf_protocol_mono_ns(void);
 
 RF_END_DECL
 

@@ -146,9 +146,6 @@ RF_EXTERN int rf_rig_from_meta(rf_rig *rig, const rf_take_meta *meta);
 RF_EXTERN const char *rf_mecanim_bone_name(int index);
 /* HumanBodyBones index of a name, or -1. */
 RF_EXTERN int rf_mecanim_bone_index(const char *name);
-/* Kinect joint that mirrors joint (ShoulderLeft <-> ShoulderRight ...);
- * centre joints map to themselves; -1 when out of range. */
-RF_EXTERN int rf_kinect_joint_mirror(int joint);
 
 RF_END_DECL
 

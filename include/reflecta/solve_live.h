@@ -36,7 +36,7 @@
 
 RF_BEGIN_DECL
 
-typedef struct rf_live_solver rf_live_solver;
+typedef struct rf_solve_live rf_solve_live;
 
 /*
  * A live solver onto rig rig_name ("kinect", "mecanim", "mixamo") for
@@ -44,30 +44,30 @@ typedef struct rf_live_solver rf_live_solver;
  * opt->rest is ignored, the solver estimates its own). RF_EINVAL for a
  * custom take or an unknown rig, RF_ENOMEM.
  */
-RF_EXTERN int rf_live_solver_create(rf_live_solver **out, const rf_take_meta *meta,
-                                    const char *rig_name, const rf_solve_options *opt);
+RF_EXTERN int rf_solve_live_create(rf_solve_live **out, const rf_take_meta *meta,
+                                   const char *rig_name, const rf_solve_options *opt);
 
 /*
  * Feeds one frame and solves body body_id in it (or, with body_id 0, the
  * first tracked body). On success *pose is the newest sample's pose on
- * rf_live_solver_rig's rig and the return is 1; 0 when the frame carries no
+ * rf_solve_live_rig's rig and the return is 1; 0 when the frame carries no
  * such body (pose untouched); a negative RF_E* code on failure.
  */
-RF_EXTERN int rf_live_solver_update(rf_live_solver *ls, const rf_frame *frame, uint64_t body_id,
-                                    rf_pose *pose);
+RF_EXTERN int rf_solve_live_update(rf_solve_live *ls, const rf_frame *frame, uint64_t body_id,
+                                   rf_pose *pose);
 
 /* The rig refitted to the current rest pose (valid after an update
  * returned 1), and the performer's scale against the default performer. */
-RF_EXTERN const rf_rig *rf_live_solver_rig(const rf_live_solver *ls);
-RF_EXTERN float rf_live_solver_scale(const rf_live_solver *ls);
+RF_EXTERN const rf_rig *rf_solve_live_rig(const rf_solve_live *ls);
+RF_EXTERN float rf_solve_live_scale(const rf_solve_live *ls);
 /* The rest joints in use (export frame, SpineBase at the origin). */
-RF_EXTERN const rf_vec3 *rf_live_solver_rest(const rf_live_solver *ls);
+RF_EXTERN const rf_vec3 *rf_solve_live_rest(const rf_solve_live *ls);
 /* The tracking id being solved, 0 before the first body. */
-RF_EXTERN uint64_t rf_live_solver_body(const rf_live_solver *ls);
+RF_EXTERN uint64_t rf_solve_live_body(const rf_solve_live *ls);
 
 /* Forgets everything (the next frame starts a new performer). */
-RF_EXTERN void rf_live_solver_reset(rf_live_solver *ls);
-RF_EXTERN void rf_live_solver_free(rf_live_solver *ls);
+RF_EXTERN void rf_solve_live_reset(rf_solve_live *ls);
+RF_EXTERN void rf_solve_live_free(rf_solve_live *ls);
 
 RF_END_DECL
 

@@ -5,7 +5,8 @@
  * synthetic, replay) or when its descriptor is readable (a network source:
  * kinect-osc, vmc). The caller owns the loop: it polls rf_source_fd for
  * POLLIN, waits at most until rf_source_due_ns, then calls rf_source_poll
- * until it returns 0. Nothing here blocks.
+ * until it returns 0. Nothing here blocks. A new kind of source plugs in
+ * through reflecta/sys/source.h.
  *
  * Specs (rf_source_open):
  *   synthetic[:OPT,...]    a deterministic moving figure with a face and
@@ -30,34 +31,12 @@ RF_BEGIN_DECL
 
 typedef struct rf_source rf_source;
 
-/* What a source module implements (see source.c and source_osc.c). */
-typedef struct {
-    const char *name;
-    /* Descriptor to poll for POLLIN, or -1. */
-    int (*fd)(void *impl);
-    /* CLOCK_MONOTONIC (ns) at which poll should be called next, or -1. */
-    int64_t (*due_ns)(void *impl);
-    /* 1: a frame in *frame; 0: nothing now; RF_ECLOSED: the source ended
-     * (a replay reached its end); other <0: an error (detail set). */
-    int (*poll)(void *impl, rf_frame *frame, int64_t now_ns);
-    /* Counters for the status line: messages taken, messages rejected. */
-    void (*counts)(void *impl, uint64_t *accepted, uint64_t *rejected);
-    void (*free)(void *impl);
-    /* Optional: one line for the summary about what the source took or
-     * left (vmc: the blend-shape names it did not know), "" for nothing. */
-    void (*note)(void *impl, char *buf, size_t size);
-} rf_source_ops;
-
 /*
  * Opens a source from its spec. On success *out owns it (rf_source_free);
  * on failure (a bad spec, an unreadable file, a port in use) *out is
  * untouched and the error detail names the problem.
  */
 RF_EXTERN int rf_source_open(rf_source **out, const char *spec);
-
-/* Wraps a module's impl (taken over, freed with ops->free) with meta. */
-RF_EXTERN int rf_source_create(rf_source **out, const rf_source_ops *ops, void *impl,
-                               const rf_take_meta *meta, const char *spec);
 
 /* The stream's metadata (joint set, face channels, nominal fps). */
 RF_EXTERN const rf_take_meta *rf_source_meta(const rf_source *src);
@@ -73,10 +52,6 @@ RF_EXTERN void rf_source_counts(const rf_source *src, uint64_t *accepted, uint64
 /* The source's note for the summary (rf_source_ops.note), "" when none. */
 RF_EXTERN void rf_source_note(const rf_source *src, char *buf, size_t size);
 RF_EXTERN void rf_source_free(rf_source *src);
-
-/* The network modules (source_osc.c); spec is what follows the prefix. */
-RF_EXTERN int rf_source_open_kinect_osc(rf_source **out, const char *spec);
-RF_EXTERN int rf_source_open_vmc(rf_source **out, const char *spec);
 
 /* Joint set of a vmc: source: "Root" then Unity's 55 HumanBodyBones. */
 RF_EXTERN void rf_source_vmc_meta(rf_take_meta *meta);

@@ -32,16 +32,16 @@ RF_BEGIN_DECL
 #define RF_HUMAN_BONES 55 /* HumanBodyBones 0 Hips .. 54 UpperChest */
 
 /* HumanBodyBones name ("Hips", "LeftUpperArm", ...), NULL out of range. */
-RF_EXTERN const char *rf_human_bone_name(int bone);
+RF_EXTERN const char *rf_vmc_bone_name(int bone);
 /* HumanBodyBones index by exact name, or -1. */
-RF_EXTERN int rf_human_bone_from_name(const char *name);
+RF_EXTERN int rf_vmc_bone_from_name(const char *name);
 /* Parent bone in Unity's humanoid hierarchy, -1 for Hips. */
-RF_EXTERN int rf_human_bone_parent(int bone);
+RF_EXTERN int rf_vmc_bone_parent(int bone);
 
 /* Right-handed capture frame (+Y up) to Unity's left-handed one and back
  * (the same mapping both ways): (x, y, -z) and (-x, -y, z, w). */
-RF_EXTERN rf_vec3 rf_unity_vec3(rf_vec3 v);
-RF_EXTERN rf_quat rf_unity_quat(rf_quat q);
+RF_EXTERN rf_vec3 rf_vmc_unity_vec3(rf_vec3 v);
+RF_EXTERN rf_quat rf_vmc_unity_quat(rf_quat q);
 
 /* The rig's export frame (skeleton.h: right-handed, +Y up, facing +Z, the
  * left side towards +X) to Unity's (left-handed, +Y up, facing +Z, the

@@ -175,11 +175,11 @@ int cmd_tap(int argc, char **argv)
     signal(SIGTERM, tap_on_signal);
     size_t lat_cap = 4096, lat_n = 0;
     int64_t *lat = malloc(lat_cap * sizeof *lat);
-    int64_t until = timeout_s > 0 ? rf_mono_ns() + (int64_t)(timeout_s * 1e9) : 0;
+    int64_t until = timeout_s > 0 ? rf_protocol_mono_ns() + (int64_t)(timeout_s * 1e9) : 0;
     unsigned long long frames = 0;
     int rc = CLI_OK;
     while (!tap_stop && (!count || frames < count)) {
-        int64_t now = rf_mono_ns();
+        int64_t now = rf_protocol_mono_ns();
         if (until && now >= until)
             break;
         int wait = until ? (int)((until - now) / 1000000 + 1) : 200;

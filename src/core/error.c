@@ -2,6 +2,7 @@
  * error.c - error codes and the thread-local last-error detail.
  */
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 #include <stdarg.h>
 #include <stdio.h>

@@ -84,3 +84,10 @@ const char *rf_hand_state_name(int state)
     static const char *const names[] = {"Unknown", "NotTracked", "Open", "Closed", "Lasso"};
     return state >= 0 && state < 5 ? names[state] : NULL;
 }
+
+int rf_kinect_joint_mirror(int joint)
+{
+    static const int mirror[RF_KJ_COUNT] = {0,  1,  2,  3,  8,  9,  10, 11, 4,  5,  6,  7, 16,
+                                            17, 18, 19, 12, 13, 14, 15, 20, 23, 24, 21, 22};
+    return joint >= 0 && joint < RF_KJ_COUNT ? mirror[joint] : -1;
+}

@@ -15,6 +15,7 @@
 #include <string.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 /* ---- the default performer ---- */
 
@@ -33,13 +34,6 @@ static const struct {
     {RF_KJ_KNEE_LEFT, 0.085f, -0.38f, 0.0f},   {RF_KJ_ANKLE_LEFT, 0.085f, -0.73f, 0.0f},
     {RF_KJ_FOOT_LEFT, 0.085f, -0.76f, 0.10f},
 };
-
-int rf_kinect_joint_mirror(int joint)
-{
-    static const int mirror[RF_KJ_COUNT] = {0,  1,  2,  3,  8,  9,  10, 11, 4,  5,  6,  7, 16,
-                                            17, 18, 19, 12, 13, 14, 15, 20, 23, 24, 21, 22};
-    return joint >= 0 && joint < RF_KJ_COUNT ? mirror[joint] : -1;
-}
 
 void rf_rig_template_joints(rf_vec3 rest[RF_KJ_COUNT])
 {

@@ -9,6 +9,7 @@
 
 #include "names.h"
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 void rf_take_meta_init_kinect(rf_take_meta *meta)
 {

@@ -64,6 +64,7 @@
 #include "reflecta/export.h"
 #include "reflecta/keys.h"
 #include "reflecta/solve.h"
+#include "reflecta/sys/error.h"
 
 #define ANIM_PATH_MAX 1024
 #define ANIM_BODIES   64

@@ -42,6 +42,7 @@
 #include "reflecta/bvh.h"
 #include "reflecta/export.h"
 #include "reflecta/solve.h"
+#include "reflecta/sys/error.h"
 
 #define BVH_MAX_FRAMES 50000000.0 /* ~19 days at 30 fps: a sanity bound */
 

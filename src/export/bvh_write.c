@@ -11,6 +11,7 @@
 
 #include "reflecta/bvh.h"
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 typedef struct {
     FILE *fp;

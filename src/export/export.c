@@ -12,6 +12,7 @@
 #include "reflecta/error.h"
 #include "reflecta/export.h"
 #include "reflecta/skeleton.h"
+#include "reflecta/sys/error.h"
 
 #define EXPORT_MAX_FRAMES 50000000.0 /* ~19 days at 30 fps: a sanity bound */
 

@@ -38,6 +38,7 @@
 #include "fbx_scene.h"
 #include "io_impl.h"
 #include "reflecta/mannequin.h"
+#include "reflecta/sys/error.h"
 
 #define FBX_BODIES 64
 

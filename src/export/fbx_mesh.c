@@ -21,6 +21,7 @@
 
 #include "fbx_scene.h"
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 /* A Geometry "Mesh" and its Model; the model's id in *model, the
  * geometry's returned. */

@@ -8,6 +8,7 @@
 
 #include "fbx_node.h"
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 #define FBX_NULL_RECORD 13 /* end offset, property count, list length, name length */
 

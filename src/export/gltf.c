@@ -46,6 +46,7 @@
 #include "reflecta/keys.h"
 #include "reflecta/mannequin.h"
 #include "reflecta/solve.h"
+#include "reflecta/sys/error.h"
 
 #define GLTF_BODIES 64
 

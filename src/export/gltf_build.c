@@ -11,6 +11,7 @@
 
 #include "gltf_build.h"
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 /* ---- the document ---- */
 

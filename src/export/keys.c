@@ -33,6 +33,7 @@
 
 #include "reflecta/error.h"
 #include "reflecta/keys.h"
+#include "reflecta/sys/error.h"
 
 #define KEYS_MARGIN       0.97
 #define KEYS_MAX_PASSES   400

@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 #define DEG_PER_RAD (180.0 / RF_PI)
 #define DEFAULT_DT  (1.0 / 30.0)

@@ -16,6 +16,7 @@
 
 #include "filter_impl.h"
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 #define ERR_WHERE   "offline filter"
 #define BONE_TOL    0.03

@@ -13,6 +13,7 @@
 
 #include "filter_impl.h"
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 #define ERR_WHERE "filter chain"
 

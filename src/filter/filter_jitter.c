@@ -10,6 +10,7 @@
 
 #include "reflecta/error.h"
 #include "reflecta/filter.h"
+#include "reflecta/sys/error.h"
 
 #define JW 9 /* window: a stretch is still when 9 samples sit close together */
 

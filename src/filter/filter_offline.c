@@ -27,6 +27,7 @@
 
 #include "filter_impl.h"
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 #define ERR_WHERE "offline filter"
 #define KS        18 /* doubles stored per step: xp[3] pp[6] xf[3] pf[6] */

@@ -31,6 +31,7 @@
 #include "io_impl.h"
 #include "reflecta/error.h"
 #include "reflecta/take.h"
+#include "reflecta/sys/error.h"
 
 /* ================================================================== */
 /* Tokenizer                                                           */

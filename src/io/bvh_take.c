@@ -14,6 +14,7 @@
 #include "reflecta/bvh.h"
 #include "reflecta/error.h"
 #include "reflecta/take.h"
+#include "reflecta/sys/error.h"
 
 /* The channel row of joint j in frame f, or NULL (rest pose, bad index). */
 static const float *bvh_row(const rf_bvh *bvh, size_t f, const rf_bvh_joint *jt)

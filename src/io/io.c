@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include "io_impl.h"
+#include "reflecta/sys/error.h"
 
 static const char *const format_names[RF_FMT_COUNT] = {
     "unknown", "mocap", "mocap-legacy",     "ntu", "csv", "json", "bvh", "anim",

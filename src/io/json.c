@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "io_impl.h"
+#include "reflecta/sys/error.h"
 
 typedef struct {
     FILE *fp;

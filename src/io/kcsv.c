@@ -19,6 +19,7 @@
 
 #include "io_impl.h"
 #include "textin.h"
+#include "reflecta/sys/error.h"
 
 #define KCSV_FPS        30
 #define KCSV_TICK_NS    100

@@ -15,6 +15,7 @@
 
 #include "io_impl.h"
 #include "legacy.pb-c.h"
+#include "reflecta/sys/error.h"
 
 typedef Reflecta__Legacy__Vector3 lg_vec3;
 typedef Reflecta__Legacy__Quaternion lg_quat;

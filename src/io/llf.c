@@ -40,6 +40,7 @@
 
 #include "io_impl.h"
 #include "reflecta/face.h"
+#include "reflecta/sys/error.h"
 #include "textin.h"
 
 #define LLF_LINE_MAX    16384

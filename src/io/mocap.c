@@ -20,6 +20,7 @@
 
 #include "io_impl.h"
 #include "reflecta/version.h"
+#include "reflecta/sys/error.h"
 #include "mocap.pb-c.h"
 
 #define MOCAP_MAGIC   "reflecta.mocap"

@@ -23,6 +23,7 @@
 
 #include "io_impl.h"
 #include "textin.h"
+#include "reflecta/sys/error.h"
 
 #define NTU_FPS          30
 #define NTU_TOKEN_MAX    96

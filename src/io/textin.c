@@ -7,6 +7,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include "reflecta/sys/error.h"
 
 int rf__textin_init(textin *in, FILE *fp, const char *path)
 {

@@ -18,6 +18,7 @@
 #include "reflecta/error.h"
 #include "reflecta/transport.h"
 #include "reflecta/version.h"
+#include "reflecta/sys/error.h"
 
 #include "token.h"
 
@@ -48,7 +49,7 @@ static int send_all(rf_client *c, const struct iovec *iov_in, int count, int tim
     int n = count < 8 ? count : 8;
     memcpy(iov, iov_in, (size_t)n * sizeof *iov);
     int first = 0;
-    int64_t until = timeout_ms >= 0 ? rf_mono_ns() + (int64_t)timeout_ms * 1000000 : 0;
+    int64_t until = timeout_ms >= 0 ? rf_protocol_mono_ns() + (int64_t)timeout_ms * 1000000 : 0;
     while (first < n) {
         long w = rf_conn_writev(&c->conn, iov + first, n - first);
         if (w < 0)
@@ -65,7 +66,7 @@ static int send_all(rf_client *c, const struct iovec *iov_in, int count, int tim
         if (first == n)
             break;
         if (w == 0) {
-            int64_t now = rf_mono_ns();
+            int64_t now = rf_protocol_mono_ns();
             if (timeout_ms >= 0 && now >= until)
                 return rf_error_set(RF_EAGAIN, c->conn.peer, 0, 0, "the server does not read");
             struct pollfd p = {c->conn.out_fd, POLLOUT, 0};
@@ -145,7 +146,7 @@ static int fill(rf_client *c)
     c->got_bytes = 1;
     c->len += (size_t)n;
     c->st.bytes += (uint64_t)n;
-    c->read_ns = rf_mono_ns();
+    c->read_ns = rf_protocol_mono_ns();
     return 1;
 }
 
@@ -170,7 +171,7 @@ static int apply_hello(rf_client *c, const rf_hello *h)
 
 int rf_client_next(rf_client *c, rf_client_event *ev, int timeout_ms)
 {
-    int64_t until = timeout_ms > 0 ? rf_mono_ns() + (int64_t)timeout_ms * 1000000 : 0;
+    int64_t until = timeout_ms > 0 ? rf_protocol_mono_ns() + (int64_t)timeout_ms * 1000000 : 0;
     for (;;) {
         const uint8_t *data = NULL;
         size_t len = 0;
@@ -214,7 +215,7 @@ int rf_client_next(rf_client *c, rf_client_event *ev, int timeout_ms)
         } else if (timeout_ms == 0) {
             wait = 0;
         } else {
-            int64_t now = rf_mono_ns();
+            int64_t now = rf_protocol_mono_ns();
             if (now >= until)
                 return 0;
             wait = (int)((until - now + 999999) / 1000000);
@@ -325,7 +326,7 @@ int rf_client_send_image(rf_client *c, const rf_image_header *h, const void *pix
         return rf_error_set(RF_EINVAL, "image", 0, 0, "bad image %ux%u format %u", h->width,
                             h->height, h->format);
     uint8_t head[4 + RF_IMAGE_HEADER_SIZE];
-    rf_le32_put(head, (uint32_t)(bytes + RF_IMAGE_HEADER_SIZE) | RF_PROTOCOL_IMAGE_BIT);
+    rf_protocol_le32_put(head, (uint32_t)(bytes + RF_IMAGE_HEADER_SIZE) | RF_PROTOCOL_IMAGE_BIT);
     rf_image_header_pack(head + 4, h);
     struct iovec iov[2] = {{head, sizeof head}, {(void *)pixels, (size_t)bytes}};
     return send_all(c, iov, 2, timeout_ms);

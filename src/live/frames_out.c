@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 #include "frames_out.h"
 

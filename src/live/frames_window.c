@@ -20,6 +20,7 @@
 #include <SDL.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 #include "frames_window.h"
 
@@ -297,7 +298,7 @@ static int fwin_upload(fwin_sdl *v, const rf_image_header *h, const uint8_t *px)
  * shows it then even when no image follows. */
 static void fwin_title_flush(fwin_sdl *v, int now_too)
 {
-    int64_t now = rf_mono_ns();
+    int64_t now = rf_protocol_mono_ns();
     if (strcmp(v->want, v->title) == 0 ||
         (!now_too && v->title_ns && now - v->title_ns < FWIN_TITLE_NS))
         return;

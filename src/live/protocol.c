@@ -17,6 +17,7 @@
 #include "reflecta/error.h"
 #include "reflecta/face.h"
 #include "reflecta/protocol.h"
+#include "reflecta/sys/error.h"
 
 #include "protocol.pb-c.h"
 
@@ -29,7 +30,7 @@ typedef Reflecta__Protocol__Quaternion pb_quat;
 
 /* ---- small helpers ---- */
 
-void rf_le32_put(uint8_t *p, uint32_t v)
+void rf_protocol_le32_put(uint8_t *p, uint32_t v)
 {
     p[0] = (uint8_t)v;
     p[1] = (uint8_t)(v >> 8);
@@ -55,8 +56,8 @@ static uint16_t le16_get(const uint8_t *p)
 
 static void le64_put(uint8_t *p, uint64_t v)
 {
-    rf_le32_put(p, (uint32_t)v);
-    rf_le32_put(p + 4, (uint32_t)(v >> 32));
+    rf_protocol_le32_put(p, (uint32_t)v);
+    rf_protocol_le32_put(p + 4, (uint32_t)(v >> 32));
 }
 
 static uint64_t le64_get(const uint8_t *p)
@@ -64,7 +65,7 @@ static uint64_t le64_get(const uint8_t *p)
     return (uint64_t)rf_le32_get(p) | (uint64_t)rf_le32_get(p + 4) << 32;
 }
 
-int64_t rf_mono_ns(void)
+int64_t rf_protocol_mono_ns(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -95,11 +96,11 @@ size_t rf_pixel_size(int fmt)
 
 void rf_image_header_pack(uint8_t out[RF_IMAGE_HEADER_SIZE], const rf_image_header *h)
 {
-    rf_le32_put(out, RF_IMAGE_MAGIC);
+    rf_protocol_le32_put(out, RF_IMAGE_MAGIC);
     le16_put(out + 4, RF_IMAGE_HEADER_SIZE);
     le16_put(out + 6, h->format);
-    rf_le32_put(out + 8, h->width);
-    rf_le32_put(out + 12, h->height);
+    rf_protocol_le32_put(out + 8, h->width);
+    rf_protocol_le32_put(out + 12, h->height);
     le64_put(out + 16, h->seq);
     le64_put(out + 24, (uint64_t)h->t_us);
 }
@@ -434,7 +435,7 @@ static int encode_core(uint8_t **out, size_t cap, size_t *len, size_t reserve, i
         scratch_free(s, space);
         return rf_error_set(RF_ENOMEM, "protocol", 0, 0, "out of memory");
     }
-    rf_le32_put(buf + reserve, (uint32_t)n);
+    rf_protocol_le32_put(buf + reserve, (uint32_t)n);
     reflecta__protocol__command_message__pack(&cm, buf + reserve + 4);
     scratch_free(s, space);
     *out = buf;

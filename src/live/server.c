@@ -33,6 +33,7 @@
 #include "reflecta/source.h"
 #include "reflecta/transport.h"
 #include "reflecta/vmc_out.h"
+#include "reflecta/sys/error.h"
 
 #include "server_impl.h"
 #include "token.h"
@@ -131,7 +132,7 @@ static void process_frame(rf_server *s, int64_t left_ns)
         rf__server_broadcast(s, msg);
         rf__server_msg_release(msg);
         /* From the source to the last client's socket: our share of the latency. */
-        int64_t d = rf_mono_ns() - left_ns;
+        int64_t d = rf_protocol_mono_ns() - left_ns;
         s->fanout_sum_ns += d;
         s->fanout_n++;
         if (d > s->fanout_max_ns)
@@ -169,7 +170,7 @@ static void pump_source(rf_server *s)
             rf_server_record_start(s, NULL);
     }
     for (int k = 0; k < 64 && !s->stop; k++) {
-        int64_t now = rf_mono_ns();
+        int64_t now = rf_protocol_mono_ns();
         int rc = rf_source_poll(s->source, &s->frame, now);
         if (rc == 0)
             return;
@@ -187,7 +188,7 @@ static void pump_source(rf_server *s)
             close_source(s);
             return;
         }
-        int64_t left = rf_mono_ns();
+        int64_t left = rf_protocol_mono_ns();
         if (s->opt.duration_s > 0 && s->first_frame_ns &&
             (double)(s->frame.t_us - s->first_t_us) >= s->opt.duration_s * 1e6 - 0.5) {
             s->stop = 1;
@@ -213,7 +214,7 @@ static void voice_broadcast(rf_server *s, const server_voice_event *ev)
         return;
     size_t n = rf__server_voice_encode(m->data + 4, m->cap - 4, ev);
     if (n) {
-        rf_le32_put(m->data, (uint32_t)n);
+        rf_protocol_le32_put(m->data, (uint32_t)n);
         m->len = 4 + n;
         rf__server_broadcast(s, m);
     }
@@ -253,7 +254,7 @@ static void voice_pump(rf_server *s, int readable)
     char say[64];
     if (readable)
         rf__server_voice_read(s->voice);
-    while (rf__server_voice_next(s->voice, &ev, rf_mono_ns()) > 0) {
+    while (rf__server_voice_next(s->voice, &ev, rf_protocol_mono_ns()) > 0) {
         switch (ev.kind) {
         case SV_COMMAND:
             if (ev.command == RF_VOICE_NONE) {
@@ -451,7 +452,7 @@ int rf_server_create(rf_server **out, const char *source_spec, const rf_server_o
         rf_vmc_out_set_mirror(s->vmc, s->opt.vmc_mirror);
         rf_vmc_out_set_face(s->vmc, (rf_vmc_face)s->opt.vmc_face);
     }
-    int64_t now = rf_mono_ns();
+    int64_t now = rf_protocol_mono_ns();
     if (open_source(s, now) < 0 && s->opt.require_source) {
         err = rf_error_last()->code < 0 ? rf_error_last()->code : RF_EIO;
         goto fail;
@@ -610,7 +611,7 @@ typedef struct {
  * starts (after --wait-clients). */
 static void phase_prepare(rf_server *s)
 {
-    int64_t now = rf_mono_ns();
+    int64_t now = rf_protocol_mono_ns();
     if (!s->source && !s->source_ended && now >= s->source_retry_ns)
         open_source(s, now);
     if (s->voice && !s->voice_started && !source_held(s)) {
@@ -660,7 +661,7 @@ static int phase_poll(rf_server *s, loop_poll *lp)
         pfd[np++] = (struct pollfd){c->count ? c->conn.out_fd : -1, POLLOUT, 0};
     }
     lp->np = np;
-    lp->n = poll(pfd, (nfds_t)np, loop_timeout(s, rf_mono_ns()));
+    lp->n = poll(pfd, (nfds_t)np, loop_timeout(s, rf_protocol_mono_ns()));
     if (lp->n < 0 && errno != EINTR) {
         rf__server_log(s, "poll: %s", strerror(errno));
         return -1;
@@ -730,7 +731,7 @@ static void phase_keys(rf_server *s, const loop_poll *lp)
  * status line. */
 static void phase_housekeeping(rf_server *s)
 {
-    int64_t now = rf_mono_ns();
+    int64_t now = rf_protocol_mono_ns();
     rf__server_client_deadlines(s, now);
     rf__server_reap_clients(s);
     if (s->opt.timeout_s > 0 && (double)(now - s->start_ns) >= s->opt.timeout_s * 1e9) {
@@ -752,14 +753,14 @@ static void phase_drain(rf_server *s)
 {
     rf_server_record_stop(s);
     rf__server_reap_clients(s);
-    int64_t until = rf_mono_ns() + DRAIN_NS;
+    int64_t until = rf_protocol_mono_ns() + DRAIN_NS;
     for (;;) {
         struct pollfd pfd[MAX_CLIENTS];
         size_t np = 0;
         for (size_t i = 0; i < s->nclients; i++)
             if (s->clients[i]->count)
                 pfd[np++] = (struct pollfd){s->clients[i]->conn.out_fd, POLLOUT, 0};
-        int64_t now = rf_mono_ns();
+        int64_t now = rf_protocol_mono_ns();
         if (np == 0 || now >= until)
             break;
         poll(pfd, (nfds_t)np, timeout_ms_until(now, until));
@@ -773,7 +774,7 @@ static void phase_drain(rf_server *s)
 int rf_server_run(rf_server *s)
 {
     s->ran = 1;
-    s->start_ns = rf_mono_ns();
+    s->start_ns = rf_protocol_mono_ns();
     s->status_ns = s->start_ns + 5000000000ll;
     s->stdin_open = s->opt.keys;
     if (s->listener)

@@ -21,6 +21,7 @@
 #include "reflecta/protocol.h"
 #include "reflecta/server.h"
 #include "reflecta/transport.h"
+#include "reflecta/sys/error.h"
 
 #include "server_impl.h"
 
@@ -377,7 +378,7 @@ static void handle_image(rf_server *s, client *c, const uint8_t *data, size_t le
         s->st.bad_input++;
         return;
     }
-    int64_t now = rf_mono_ns();
+    int64_t now = rf_protocol_mono_ns();
     c->images++;
     s->st.images++;
     s->st.image_bytes += len;
@@ -588,7 +589,7 @@ void rf__server_accept_clients(rf_server *s)
         c->conn = conn;
         c->cap = s->opt.queue;
         c->id = ++s->next_id;
-        c->connected_ns = rf_mono_ns();
+        c->connected_ns = rf_protocol_mono_ns();
         /* tcp with --token: nothing flows until the client's Hello has it. */
         c->authed = !(s->addr.kind == RF_ADDR_TCP && s->opt.token);
         /* Controls need the token, but from a unix socket of our own user. */

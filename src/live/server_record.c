@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 #include "server_impl.h"
 

@@ -12,6 +12,8 @@
 #include "reflecta/format.h"
 #include "reflecta/kinect.h"
 #include "reflecta/source.h"
+#include "reflecta/sys/error.h"
+#include "reflecta/sys/source.h"
 
 struct rf_source {
     const rf_source_ops *ops;

@@ -32,6 +32,8 @@
 #include "reflecta/protocol.h"
 #include "reflecta/source.h"
 #include "reflecta/vmc_out.h"
+#include "reflecta/sys/error.h"
+#include "reflecta/sys/source.h"
 
 #define OSC_IDLE_NS 20000000 /* a frame is flushed after 20 ms of silence */
 #define VMC_IDLE_NS                                                                                \
@@ -520,8 +522,8 @@ void rf_source_vmc_meta(rf_take_meta *meta)
     meta->joint_offsets[0] = rf_vec3_make(0, 0, 0);
     for (int b = 0; b < RF_HUMAN_BONES; b++) {
         snprintf(meta->joint_names[b + 1], sizeof meta->joint_names[b + 1], "%s",
-                 rf_human_bone_name(b));
-        meta->joint_parents[b + 1] = (int16_t)(rf_human_bone_parent(b) + 1);
+                 rf_vmc_bone_name(b));
+        meta->joint_parents[b + 1] = (int16_t)(rf_vmc_bone_parent(b) + 1);
         meta->joint_offsets[b + 1] = rf_vec3_make(0, 0, 0);
     }
     /* Every name a sender may use has a channel: ARKit 52, then the VRM
@@ -545,17 +547,17 @@ static void vmc_world(osc_src *s, int bone, rf_vec3 *pos, rf_quat *rot, int *don
         *rot = wrot[bone];
         return;
     }
-    int p = rf_human_bone_parent(bone);
+    int p = rf_vmc_bone_parent(bone);
     rf_vec3 ppos;
     rf_quat prot;
     if (p < 0) {
-        ppos = rf_unity_vec3(s->root_pos);
-        prot = rf_unity_quat(s->root_rot);
+        ppos = rf_vmc_unity_vec3(s->root_pos);
+        prot = rf_vmc_unity_quat(s->root_rot);
     } else {
         vmc_world(s, p, &ppos, &prot, done, wpos, wrot);
     }
-    rf_vec3 lp = rf_unity_vec3(s->local_pos[bone]);
-    rf_quat lr = rf_unity_quat(s->local_rot[bone]);
+    rf_vec3 lp = rf_vmc_unity_vec3(s->local_pos[bone]);
+    rf_quat lr = rf_vmc_unity_quat(s->local_rot[bone]);
     wpos[bone] = rf_vec3_add(ppos, rf_quat_rotate(prot, lp));
     wrot[bone] = rf_quat_normalize(rf_quat_mul(prot, lr));
     done[bone] = 1;
@@ -577,8 +579,8 @@ static void vmc_build(osc_src *s, rf_frame *f)
         return;
     b->state = RF_TRACK_TRACKED;
     rf_joint *root = &b->joints[0];
-    root->pos = rf_unity_vec3(s->root_pos);
-    root->rot = rf_unity_quat(s->root_rot);
+    root->pos = rf_vmc_unity_vec3(s->root_pos);
+    root->rot = rf_vmc_unity_quat(s->root_rot);
     root->state = s->has_root ? RF_TRACK_TRACKED : RF_TRACK_NOT_TRACKED;
     root->flags = s->has_root ? RF_JOINT_HAS_ROT : 0;
     for (int bone = 0; bone < RF_HUMAN_BONES; bone++) {
@@ -669,7 +671,7 @@ static void vmc_handle(osc_src *s, const char *path, const char *types, lo_arg *
     if (strcmp(path, "/VMC/Ext/Bone/Pos") == 0) {
         rf_vec3 p;
         rf_quat q;
-        int bone = name ? rf_human_bone_from_name(name) : -1;
+        int bone = name ? rf_vmc_bone_from_name(name) : -1;
         if (bone < 0 || !read_pose(types, argv, argc, &p, &q)) {
             s->rejected++;
             return;

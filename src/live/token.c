@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 #include "token.h"
 

@@ -26,6 +26,7 @@
 #include "reflecta/error.h"
 #include "reflecta/protocol.h"
 #include "reflecta/transport.h"
+#include "reflecta/sys/error.h"
 
 /* ---- addresses ---- */
 

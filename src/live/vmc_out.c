@@ -16,6 +16,7 @@
 #include "reflecta/skeleton.h"
 #include "reflecta/solve_live.h"
 #include "reflecta/vmc_out.h"
+#include "reflecta/sys/error.h"
 
 /* ---- HumanBodyBones ---- */
 
@@ -24,17 +25,17 @@ static const int bone_parents[24] = {-1, 0,  0,  1,  2,  3,  4,  0, 7, 54, 9,  5
                                      54, 11, 12, 13, 14, 15, 16, 5, 6, 10, 10, 10};
 
 /* HumanBodyBones is the Mecanim bone list: its names are skeleton.c's. */
-const char *rf_human_bone_name(int bone)
+const char *rf_vmc_bone_name(int bone)
 {
     return rf_mecanim_bone_name(bone);
 }
 
-int rf_human_bone_from_name(const char *name)
+int rf_vmc_bone_from_name(const char *name)
 {
     return rf_mecanim_bone_index(name);
 }
 
-int rf_human_bone_parent(int bone)
+int rf_vmc_bone_parent(int bone)
 {
     if (bone < 0 || bone >= RF_HUMAN_BONES)
         return -1;
@@ -46,12 +47,12 @@ int rf_human_bone_parent(int bone)
     return (bone - first) % 3 == 0 ? hand : bone - 1;
 }
 
-rf_vec3 rf_unity_vec3(rf_vec3 v)
+rf_vec3 rf_vmc_unity_vec3(rf_vec3 v)
 {
     return rf_vec3_make(v.x, v.y, -v.z);
 }
 
-rf_quat rf_unity_quat(rf_quat q)
+rf_quat rf_vmc_unity_quat(rf_quat q)
 {
     return rf_quat_make(-q.x, -q.y, q.z, q.w);
 }
@@ -152,8 +153,8 @@ struct rf_vmc_out {
     size_t nmsgs;
     char target[300];
     int mirror;
-    rf_live_solver *solver; /* made at the first Kinect frame */
-    int solver_failed;      /* reported once */
+    rf_solve_live *solver; /* made at the first Kinect frame */
+    int solver_failed;     /* reported once */
     int have_ref;
     uint64_t ref_body; /* the body the reference below belongs to */
     rf_vec3 ref;       /* hips at the first sample, export frame */
@@ -191,7 +192,7 @@ void rf_vmc_out_set_mirror(rf_vmc_out *v, int mirror)
     if (v->mirror == (mirror != 0))
         return;
     v->mirror = mirror != 0;
-    rf_live_solver_free(v->solver);
+    rf_solve_live_free(v->solver);
     v->solver = NULL;
 }
 
@@ -236,21 +237,21 @@ static int add_bones(rf_vmc_out *v, const rf_frame *frame, const rf_take_meta *m
         rf_solve_options opt;
         rf_solve_options_init(&opt);
         opt.mirror = v->mirror;
-        int err = rf_live_solver_create(&v->solver, meta, "mecanim", &opt);
+        int err = rf_solve_live_create(&v->solver, meta, "mecanim", &opt);
         if (err < 0) {
             v->solver_failed = 1;
             return err;
         }
     }
     rf_pose pose;
-    int rc = v->solver ? rf_live_solver_update(v->solver, frame, 0, &pose) : 0;
+    int rc = v->solver ? rf_solve_live_update(v->solver, frame, 0, &pose) : 0;
     if (rc <= 0)
         return rc;
-    const rf_rig *rig = rf_live_solver_rig(v->solver);
-    const rf_vec3 *rest = rf_live_solver_rest(v->solver);
+    const rf_rig *rig = rf_solve_live_rig(v->solver);
+    const rf_vec3 *rest = rf_solve_live_rest(v->solver);
     rf_vec3 hips = rf_vec3_add(pose.root, rig->bones[0].offset);
-    if (!v->have_ref || rf_live_solver_body(v->solver) != v->ref_body) {
-        v->ref_body = rf_live_solver_body(v->solver);
+    if (!v->have_ref || rf_solve_live_body(v->solver) != v->ref_body) {
+        v->ref_body = rf_solve_live_body(v->solver);
         v->ref = hips;
         v->have_ref = 1;
     }
@@ -259,7 +260,7 @@ static int add_bones(rf_vmc_out *v, const rf_frame *frame, const rf_take_meta *m
     rf_vec3 at = rf_vec3_make(hips.x - v->ref.x, height + hips.y - v->ref.y, hips.z - v->ref.z);
     for (size_t i = 0; i < rig->count; i++) {
         const rf_rig_bone *bone = &rig->bones[i];
-        if (bone->end_site || rf_human_bone_from_name(bone->name) < 0)
+        if (bone->end_site || rf_vmc_bone_from_name(bone->name) < 0)
             continue;
         rf_vec3 p = rf_vmc_from_rig_vec3(i == 0 ? at : bone->offset);
         add_pose(v, "/VMC/Ext/Bone/Pos", bone->name, p, rf_vmc_from_rig_quat(pose.local[i]));
@@ -477,7 +478,7 @@ void rf_vmc_out_free(rf_vmc_out *v)
 {
     if (!v)
         return;
-    rf_live_solver_free(v->solver);
+    rf_solve_live_free(v->solver);
     rf_face_mapper_free(v->to_vrm.mapper);
     rf_face_mapper_free(v->to_arkit.mapper);
     lo_address_free(v->addr);

@@ -12,6 +12,7 @@
 #include "reflecta/error.h"
 #include "reflecta/kinect.h"
 #include "reflecta/solve.h"
+#include "reflecta/sys/error.h"
 
 void rf_calibration_identity(rf_calibration *cal)
 {

@@ -28,6 +28,7 @@
 #include <strings.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 #if defined(RF_HAVE_EXPAT) || (defined(__has_include) && __has_include(<expat.h>))
 #include <expat.h>

@@ -13,6 +13,7 @@
 
 #include "reflecta/error.h"
 #include "reflecta/face.h"
+#include "reflecta/sys/error.h"
 
 #define SYNTH_STEP_US      1500000
 #define SYNTH_EASE_US      300000

@@ -15,6 +15,7 @@
 #include "names.h"
 #include "reflecta/error.h"
 #include "reflecta/face.h"
+#include "reflecta/sys/error.h"
 
 #include "face_impl.h"
 

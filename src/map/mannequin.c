@@ -10,6 +10,7 @@
 #include "reflecta/error.h"
 #include "reflecta/kinect.h"
 #include "reflecta/mannequin.h"
+#include "reflecta/sys/error.h"
 
 #define HEAD_RINGS    10
 #define HEAD_SEGMENTS 16

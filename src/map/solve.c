@@ -16,6 +16,7 @@
 #include <string.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 #include "solve_priv.h"
 
 #define SOLVE_PI ((float)RF_PI)

@@ -11,13 +11,14 @@
 
 #include "reflecta/error.h"
 #include "reflecta/face.h"
+#include "reflecta/sys/error.h"
 #include "solve_priv.h"
 
 #define LIVE_WINDOW  15      /* samples solved per frame: 0.5 s at 30 fps */
 #define LIVE_HISTORY 150     /* samples the rest pose is estimated from: 5 s */
 #define LIVE_GAP_US  1000000 /* a longer gap starts the window over */
 
-struct rf_live_solver {
+struct rf_solve_live {
     char rig_name[32];
     rf_solve_options opt;
     rf_take window; /* frames point at win[]; never rf_take_dispose'd */
@@ -34,7 +35,7 @@ struct rf_live_solver {
     int have_prev;
 };
 
-static void live_clear(rf_live_solver *ls)
+static void live_clear(rf_solve_live *ls)
 {
     rf_take_dispose(&ls->history);
     rf_take_init(&ls->history, &ls->window.meta);
@@ -46,15 +47,15 @@ static void live_clear(rf_live_solver *ls)
     rf_rig_template_joints(ls->rest);
 }
 
-int rf_live_solver_create(rf_live_solver **out, const rf_take_meta *meta, const char *rig_name,
-                          const rf_solve_options *opt)
+int rf_solve_live_create(rf_solve_live **out, const rf_take_meta *meta, const char *rig_name,
+                         const rf_solve_options *opt)
 {
     if (meta->joint_set != RF_JOINTS_KINECT2 || meta->joint_count != RF_KJ_COUNT)
         return rf_error_set(RF_EINVAL, NULL, 0, 0, "the live solve needs a Kinect v2 take");
     const char *name = rig_name ? rig_name : "kinect";
     if (!rf_rig_is_builtin(name) || strcmp(name, "custom") == 0)
         return rf_error_set(RF_EINVAL, name, 0, 0, "the live solve needs a built-in rig");
-    rf_live_solver *ls = calloc(1, sizeof *ls);
+    rf_solve_live *ls = calloc(1, sizeof *ls);
     if (!ls)
         return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory for the live solve");
     snprintf(ls->rig_name, sizeof ls->rig_name, "%s", name);
@@ -72,7 +73,7 @@ int rf_live_solver_create(rf_live_solver **out, const rf_take_meta *meta, const 
     if (err == 0)
         err = rf_take_init(&ls->history, &ls->window.meta);
     if (err < 0) {
-        rf_live_solver_free(ls);
+        rf_solve_live_free(ls);
         return err;
     }
     live_clear(ls);
@@ -93,7 +94,7 @@ static const rf_body *live_pick(const rf_frame *frame, uint64_t id)
 }
 
 /* The next window slot, the oldest sample dropped when the window is full. */
-static rf_frame *live_slot(rf_live_solver *ls)
+static rf_frame *live_slot(rf_solve_live *ls)
 {
     if (ls->window.count < LIVE_WINDOW)
         return &ls->win[ls->window.count++];
@@ -106,7 +107,7 @@ static rf_frame *live_slot(rf_live_solver *ls)
 /* Grows the history while it is short and, at 1, 2, 4, ... samples and at
  * the last one, re-estimates the rest pose and the sensor's twist offsets
  * (a solve of the whole history), which the windows then keep. */
-static int live_rest(rf_live_solver *ls, const rf_frame *sample)
+static int live_rest(rf_solve_live *ls, const rf_frame *sample)
 {
     size_t n = ls->history.count;
     if (n >= LIVE_HISTORY)
@@ -132,8 +133,7 @@ static int live_rest(rf_live_solver *ls, const rf_frame *sample)
     return 0;
 }
 
-int rf_live_solver_update(rf_live_solver *ls, const rf_frame *frame, uint64_t body_id,
-                          rf_pose *pose)
+int rf_solve_live_update(rf_solve_live *ls, const rf_frame *frame, uint64_t body_id, rf_pose *pose)
 {
     const rf_body *body = live_pick(frame, body_id);
     if (!body)
@@ -179,32 +179,32 @@ int rf_live_solver_update(rf_live_solver *ls, const rf_frame *frame, uint64_t bo
     return 1;
 }
 
-const rf_rig *rf_live_solver_rig(const rf_live_solver *ls)
+const rf_rig *rf_solve_live_rig(const rf_solve_live *ls)
 {
     return &ls->rig;
 }
 
-float rf_live_solver_scale(const rf_live_solver *ls)
+float rf_solve_live_scale(const rf_solve_live *ls)
 {
     return ls->scale;
 }
 
-const rf_vec3 *rf_live_solver_rest(const rf_live_solver *ls)
+const rf_vec3 *rf_solve_live_rest(const rf_solve_live *ls)
 {
     return ls->rest;
 }
 
-uint64_t rf_live_solver_body(const rf_live_solver *ls)
+uint64_t rf_solve_live_body(const rf_solve_live *ls)
 {
     return ls->body;
 }
 
-void rf_live_solver_reset(rf_live_solver *ls)
+void rf_solve_live_reset(rf_solve_live *ls)
 {
     live_clear(ls);
 }
 
-void rf_live_solver_free(rf_live_solver *ls)
+void rf_solve_live_free(rf_solve_live *ls)
 {
     if (!ls)
         return;

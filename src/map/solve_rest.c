@@ -9,6 +9,7 @@
 
 #include "reflecta/error.h"
 #include "reflecta/solve.h"
+#include "reflecta/sys/error.h"
 #include "solve_priv.h"
 
 static int cmp_float(const void *a, const void *b)

@@ -21,6 +21,7 @@
 #include <assimp/scene.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 #ifndef RF_VIEW_DATA_DIR
 #define RF_VIEW_DATA_DIR "data"

@@ -16,6 +16,7 @@
 #include "reflecta/error.h"
 #include "reflecta/face.h"
 #include "reflecta/mannequin.h"
+#include "reflecta/sys/error.h"
 
 static const uint8_t builtin_centre[3] = {188, 194, 204}, builtin_left[3] = {160, 190, 226},
                      builtin_right[3] = {228, 184, 150}, builtin_skin[3] = {222, 200, 182};

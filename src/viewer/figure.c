@@ -15,6 +15,7 @@
 #include <string.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 typedef struct {
     avatar *av;

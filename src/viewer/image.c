@@ -13,6 +13,7 @@
 #include <zlib.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 /* ---- PNG ---- */
 

@@ -14,6 +14,7 @@
 #include "reflecta/error.h"
 #include "reflecta/format.h"
 #include "reflecta/protocol.h"
+#include "reflecta/sys/error.h"
 
 /* ---- live ---- */
 
@@ -79,7 +80,7 @@ int rf_view_run(const rf_view_options *opt, const rf_view_run_options *run,
         goto done;
     }
     int64_t period = opt->fps > 0 ? (int64_t)(1e9 / opt->fps) : 0;
-    int64_t start = rf_mono_ns(), next = start, first = 0, last = 0;
+    int64_t start = rf_protocol_mono_ns(), next = start, first = 0, last = 0;
     int64_t until = run->timeout_s > 0 ? start + (int64_t)(run->timeout_s * 1e9) : 0;
     int64_t status_at = start + 5000000000LL;
     int64_t shown_t_us = 0, render_ns = 0, send_ns = 0;
@@ -87,7 +88,7 @@ int rf_view_run(const rf_view_options *opt, const rf_view_run_options *run,
     for (;;) {
         if (run->stop && *run->stop)
             break;
-        int64_t now = rf_mono_ns();
+        int64_t now = rf_protocol_mono_ns();
         if (until && now >= until)
             break;
         int wait = 200;
@@ -134,16 +135,16 @@ int rf_view_run(const rf_view_options *opt, const rf_view_run_options *run,
         }
         if (rf_view_poll_events(v))
             break;
-        now = rf_mono_ns();
+        now = rf_protocol_mono_ns();
         if (period ? now < next : !fresh)
             continue;
-        int64_t t0 = rf_mono_ns();
+        int64_t t0 = rf_protocol_mono_ns();
         rf_view_set_time(v, t0);
         if (rf__mouth_active(&v->mouth))
             st.speaking++;
         if ((err = rf_view_render(v, px)) < 0)
             break;
-        int64_t t1 = rf_mono_ns();
+        int64_t t1 = rf_protocol_mono_ns();
         rf_image_header h = {(uint32_t)opt->width, (uint32_t)opt->height, RF_PIX_BGRA8, st.rendered,
                              shown_t_us};
         if ((err = rf_client_send_image(c, &h, px, run->send_timeout_ms)) < 0) {
@@ -153,7 +154,7 @@ int rf_view_run(const rf_view_options *opt, const rf_view_run_options *run,
             }
             break;
         }
-        int64_t t2 = rf_mono_ns();
+        int64_t t2 = rf_protocol_mono_ns();
         render_ns += t1 - t0;
         send_ns += t2 - t1;
         if (!st.rendered)
@@ -328,10 +329,10 @@ int rf_view_render_take(const char *path, const rf_view_options *opt, uint64_t f
         if (have_track && rf_face_track_sample(&face, &ft, t, RF_FACE_LINEAR, 250000) == 1 &&
             (err = rf__view_set_face(v, &take.meta, &face)) < 0)
             goto done;
-        int64_t a = rf_mono_ns();
+        int64_t a = rf_protocol_mono_ns();
         if ((err = rf_view_render(v, px)) < 0)
             goto done;
-        render_ns += rf_mono_ns() - a;
+        render_ns += rf_protocol_mono_ns() - a;
         if (y4m && (err = rf_view_y4m_write(y4m, px)) < 0)
             goto done;
         while (sheet.px && tile < sheet.count && sheet_pick(&sheet, tile, frames) == i)

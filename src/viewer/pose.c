@@ -27,6 +27,7 @@
 #include <string.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 /* ---- matrix helpers ---- */
 

@@ -24,6 +24,7 @@
 #include <SDL.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 typedef struct {
     GLuint vao, dyn, stat, ibo;

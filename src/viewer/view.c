@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 
 /* Hip height (SpineBase over the floor) of the default performer, metres. */
 #define VIEW_PERFORMER_HIPS 0.80f
@@ -199,7 +200,7 @@ void rf_view_free(rf_view *v)
     rf_face_mapper_free(v->mapper);
     free(v->links);
     free(v->mouth_links);
-    rf_live_solver_free(v->live);
+    rf_solve_live_free(v->live);
     free(v->avatar_path);
     free(v->map_path);
     free(v);
@@ -246,15 +247,15 @@ static int view_set_body(rf_view *v, const rf_take_meta *meta, const rf_frame *f
     if (rf_frame_first_tracked_body(frame) < 0 || meta->joint_set != RF_JOINTS_KINECT2)
         return 0;
     int err;
-    if (!v->live && (err = rf_live_solver_create(&v->live, meta, "mecanim", &v->solve)) < 0)
+    if (!v->live && (err = rf_solve_live_create(&v->live, meta, "mecanim", &v->solve)) < 0)
         return err;
     rf_pose pose;
-    int rc = rf_live_solver_update(v->live, frame, 0, &pose);
+    int rc = rf_solve_live_update(v->live, frame, 0, &pose);
     if (rc <= 0)
         return rc;
-    const rf_rig *rig = rf_live_solver_rig(v->live);
+    const rf_rig *rig = rf_solve_live_rig(v->live);
     if (rig->count == v->rig.count)
-        rf__view_pose_rig(v, rig, &pose, rf_live_solver_scale(v->live));
+        rf__view_pose_rig(v, rig, &pose, rf_solve_live_scale(v->live));
     return 0;
 }
 
@@ -401,7 +402,7 @@ int rf_view_set_frame(rf_view *v, const rf_take_meta *meta, const rf_frame *fram
 void rf_view_reset(rf_view *v)
 {
     if (v->live)
-        rf_live_solver_reset(v->live);
+        rf_solve_live_reset(v->live);
     v->has_ref = 0;
     v->posed = 0;
     v->root_delta = rf_vec3_make(0, 0, 0);

@@ -47,7 +47,7 @@ struct rf_view {
     float hip_height; /* the avatar's, its units */
     /* the body */
     rf_solve_options solve;
-    rf_live_solver *live; /* the live path's bone solve, made at the first body */
+    rf_solve_live *live; /* the live path's bone solve, made at the first body */
     rf_calibration cal;
     rf_quat world[RF_MAX_JOINTS]; /* the rig's posed world rotations */
     int posed;

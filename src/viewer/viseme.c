@@ -11,6 +11,7 @@
 
 #include "reflecta/error.h"
 #include "reflecta/speech.h"
+#include "reflecta/sys/error.h"
 
 /* The ease from one target to the next, and how long a viseme holds the
  * mouth before it goes back to rest (nanoseconds). */

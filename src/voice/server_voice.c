@@ -31,6 +31,7 @@
 #include "reflecta/error.h"
 #include "reflecta/protocol.h"
 #include "reflecta/speech.h"
+#include "reflecta/sys/error.h"
 
 #define SV_MAX_SILENCE_S 600.0
 #define SV_MAX_SAMPLES   ((size_t)RF_VOICE_RATE * 3600u) /* an hour of voice files */
@@ -230,7 +231,7 @@ static void sv_nap(server_voice *v, int64_t until)
 {
     struct timespec ts = {(time_t)(until / 1000000000), (long)(until % 1000000000)};
     pthread_mutex_lock(&v->nap_lock);
-    while (!atomic_load(&v->stop) && rf_mono_ns() < until)
+    while (!atomic_load(&v->stop) && rf_protocol_mono_ns() < until)
         if (pthread_cond_timedwait(&v->nap, &v->nap_lock, &ts) == ETIMEDOUT)
             break;
     pthread_mutex_unlock(&v->nap_lock);
@@ -244,7 +245,7 @@ static void sv_speak_one(server_voice *v, const char *text)
         return;
     }
     /* The visemes are due from now, when the audio starts. */
-    int64_t t0 = rf_mono_ns();
+    int64_t t0 = rf_protocol_mono_ns();
     for (size_t i = 0; i < r.viseme_count; i++) {
         server_voice_event ev;
         memset(&ev, 0, sizeof ev);

@@ -24,6 +24,7 @@
 #endif
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 #include "wav.h"
 
 /* ---- the phoneme -> viseme table ----

@@ -72,6 +72,7 @@
 #include <sphinxbase/logmath.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 #include "voice_impl.h"
 #include "wav.h"
 

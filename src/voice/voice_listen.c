@@ -14,6 +14,7 @@
 
 #include "reflecta/error.h"
 #include "reflecta/voice.h"
+#include "reflecta/sys/error.h"
 #include "voice_impl.h"
 #include "wav.h"
 

@@ -15,6 +15,7 @@
 
 #include "reflecta/error.h"
 #include "reflecta/math.h"
+#include "reflecta/sys/error.h"
 
 #define WAV_MAX_FILE  (1u << 30)
 #define WAV_MAX_CH    16u
