@@ -14,6 +14,7 @@
 #include "reflecta/error.h"
 #include "reflecta/export.h"
 #include "reflecta/format.h"
+#include "reflecta/sys/error.h"
 
 #define CHECK_MAX_JSON (512u << 20) /* .gltf/.json read whole: a sanity bound */
 
