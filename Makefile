@@ -4,6 +4,9 @@
 # packages through scripts/deps.sh.
 BUILD   ?= build
 SAN     ?= $(BUILD)/san
+# The libFuzzer build has its own tree: build/fuzz holds the normal build's
+# replay binaries (fuzz/CMakeLists.txt), which a clang build must not mix with.
+FUZZ_BUILD ?= build-fuzz
 JOBS    ?= $(shell nproc 2>/dev/null || echo 2)
 CMAKE   ?= cmake
 SOURCE  ?= synthetic
@@ -23,7 +26,7 @@ help:
 	@echo "make test     sanitizer build + every test (installs test peers)"
 	@echo "make demo     build and run the main job on built-in data"
 	@echo "make bench    benchmarks (results in bench/*/RESULTS.md)"
-	@echo "make fuzz     libFuzzer targets with clang in build/fuzz"
+	@echo "make fuzz     libFuzzer targets with clang in build-fuzz"
 	@echo "make format   clang-format every source file"
 
 deps:
@@ -62,9 +65,9 @@ bench: all
 	@bash bench/run.sh $(BUILD)
 
 fuzz: deps
-	@[ -f $(BUILD)/fuzz/CMakeCache.txt ] || CC=clang $(CMAKE) -S . -B $(BUILD)/fuzz -DRF_FUZZ=ON -DCMAKE_BUILD_TYPE=Debug
-	$(CMAKE) --build $(BUILD)/fuzz -j$(JOBS)
-	@echo "fuzzers: $(BUILD)/fuzz/fuzz/fuzz_* (e.g. mkdir -p /tmp/ntu && $(BUILD)/fuzz/fuzz/fuzz_ntu -max_total_time=60 /tmp/ntu fuzz/corpus/ntu)"
+	@[ -f $(FUZZ_BUILD)/CMakeCache.txt ] || CC=clang $(CMAKE) -S . -B $(FUZZ_BUILD) -DRF_FUZZ=ON -DCMAKE_BUILD_TYPE=Debug
+	$(CMAKE) --build $(FUZZ_BUILD) -j$(JOBS)
+	@echo "fuzzers: $(FUZZ_BUILD)/fuzz/fuzz_* (e.g. mkdir -p /tmp/ntu && $(FUZZ_BUILD)/fuzz/fuzz_ntu -max_total_time=60 /tmp/ntu fuzz/corpus/ntu)"
 
 clean:
-	rm -rf $(BUILD)
+	rm -rf $(BUILD) $(FUZZ_BUILD)

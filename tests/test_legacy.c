@@ -148,13 +148,11 @@ static void test_absent_fields(void)
     char path[512];
     rf_take take;
 
-    /* An empty file is an empty MoCapData: no frames. */
+    /* An empty file is no take (issue 18: it was read as an empty one). */
     test_tmp_path(path, sizeof path, "legacy_empty.mocap");
     REQUIRE(spit(path, "", 0) == 0);
-    REQUIRE(read_legacy(&take, path) == 0);
-    CHECK(take.count == 0);
-    CHECK(take.meta.face_set == RF_FACE_NONE);
-    rf_take_dispose(&take);
+    CHECK(read_legacy(&take, path) == RF_ETRUNC);
+    CHECK(strstr(rf_error_last()->message, "empty") != NULL);
 
     /* BodyFrames {}, then BodyFrames { SkeletonTransforms {} SkeletonTransforms
      * { Time: 0.5 } SkeletonTransforms { Rotation { W: 1 } } }, then

@@ -181,7 +181,7 @@ static void test_rest(void)
     CHECK(test_px[0][3] == 0 && test_px[0][4 * (W * H - 1) + 3] == 0);
     for (size_t i = 0; i < (size_t)W * H; i++)
         if (test_px[0][4 * i + 3] != 0 && test_px[0][4 * i + 3] != 255) {
-            CHECK(!"alpha is binary");
+            CHECK(0 && "alpha is binary");
             break;
         }
     CHECK(rf_view_camera(v, "sideways") == RF_EINVAL);

@@ -47,9 +47,27 @@ rf_format rf_format_from_path(const char *path)
     return RF_FMT_UNKNOWN;
 }
 
+/* A path that cannot be a take: a directory, an empty file. 0 or <0. */
+static int check_input(const char *path)
+{
+    struct stat st;
+    if (stat(path, &st) != 0)
+        return rf_error_set(RF_EIO, path, 0, 0, "cannot open: %s", strerror(errno));
+    if (S_ISDIR(st.st_mode))
+        return rf_error_set(RF_EIO, path, 0, 0, "is a directory, not a take");
+    /* A binary take of 0 bytes would read as an empty take; the text
+     * readers say where their empty input falls short themselves. */
+    if (S_ISREG(st.st_mode) && st.st_size == 0 && rf_format_from_path(path) == RF_FMT_MOCAP)
+        return rf_error_set(RF_ETRUNC, path, 0, 0, "empty file (0 bytes): not a take");
+    return 0;
+}
+
 int rf_format_detect(rf_format *out, const char *path)
 {
     unsigned char head[16] = {0};
+    int err = check_input(path);
+    if (err < 0)
+        return err;
     FILE *fp = fopen(path, "rb");
     if (!fp)
         return rf_error_set(RF_EIO, path, 0, 0, "cannot open: %s", strerror(errno));
@@ -103,6 +121,8 @@ int rf_reader_open(rf_reader **out, const char *path, rf_format fmt)
     reader_opener open_fn = reader_for(fmt);
     if (!open_fn)
         return rf_error_set(RF_EFORMAT, path, 0, 0, "cannot read %s files", rf_format_name(fmt));
+    if ((err = check_input(path)) < 0)
+        return err;
     FILE *fp = fopen(path, "rb");
     if (!fp)
         return rf_error_set(RF_EIO, path, 0, 0, "cannot open: %s", strerror(errno));
