@@ -2,8 +2,10 @@
  * test.h - the minimal test harness shared by tests/test_*.c.
  *
  * CHECK(cond) records a failure and goes on; REQUIRE(cond) stops the test
- * function. A test program returns TEST_EXIT(): 0 when every check passed,
- * 1 otherwise, 77 (ctest's skip code) when it called TEST_SKIP.
+ * function. CHECK_EQ_INT/CHECK_EQ_DBL/CHECK_EQ_STR(a, b) print both values
+ * when they differ; CHECK_OK(call) prints rf_error_last() when call fails. A test program returns
+ * TEST_EXIT(): 0 when every check passed, 1 otherwise, 77 (ctest's skip code) when it called
+ * TEST_SKIP.
  */
 #ifndef REFLECTA_TEST_H
 #define REFLECTA_TEST_H
@@ -36,6 +38,53 @@ static int test_checks_;
             test_failures_++;                                                                      \
             fprintf(stderr, "%s:%d: %s = %.9g, expected %s = %.9g (tol %g)\n", __FILE__, __LINE__, \
                     #a, a_, #b, b_, (double)(tol));                                                \
+        }                                                                                          \
+    } while (0)
+
+/* Equality checks that print both sides when they differ. */
+#define CHECK_EQ_INT(a, b)                                                                         \
+    do {                                                                                           \
+        long long a_ = (long long)(a), b_ = (long long)(b);                                        \
+        test_checks_++;                                                                            \
+        if (a_ != b_) {                                                                            \
+            test_failures_++;                                                                      \
+            fprintf(stderr, "%s:%d: %s = %lld, expected %s = %lld\n", __FILE__, __LINE__, #a, a_,  \
+                    #b, b_);                                                                       \
+        }                                                                                          \
+    } while (0)
+
+#define CHECK_EQ_DBL(a, b)                                                                         \
+    do {                                                                                           \
+        double a_ = (double)(a), b_ = (double)(b);                                                 \
+        test_checks_++;                                                                            \
+        if (!(a_ == b_)) {                                                                         \
+            test_failures_++;                                                                      \
+            fprintf(stderr, "%s:%d: %s = %.17g, expected %s = %.17g\n", __FILE__, __LINE__, #a,    \
+                    a_, #b, b_);                                                                   \
+        }                                                                                          \
+    } while (0)
+
+#define CHECK_EQ_STR(a, b)                                                                         \
+    do {                                                                                           \
+        const char *a_ = (a), *b_ = (b);                                                           \
+        test_checks_++;                                                                            \
+        if (!a_ || !b_ || strcmp(a_, b_) != 0) {                                                   \
+            test_failures_++;                                                                      \
+            fprintf(stderr, "%s:%d: %s = \"%s\", expected %s = \"%s\"\n", __FILE__, __LINE__, #a,  \
+                    a_ ? a_ : "(null)", #b, b_ ? b_ : "(null)");                                   \
+        }                                                                                          \
+    } while (0)
+
+/* A library call that must succeed (return >= 0); prints rf_error_last(). */
+#define CHECK_OK(call)                                                                             \
+    do {                                                                                           \
+        long long rc_ = (long long)(call);                                                         \
+        test_checks_++;                                                                            \
+        if (rc_ < 0) {                                                                             \
+            char msg_[1024];                                                                       \
+            test_failures_++;                                                                      \
+            fprintf(stderr, "%s:%d: %s failed: %lld (%s): %s\n", __FILE__, __LINE__, #call, rc_,   \
+                    rf_strerror((int)rc_), rf_error_format(msg_, sizeof msg_));                    \
         }                                                                                          \
     } while (0)
 
