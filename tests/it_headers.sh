@@ -38,8 +38,11 @@ int main()
 }
 CPP
 lib="$build/libreflecta.a"
+# A sanitizer build's library needs the sanitizer runtimes at link time.
+san=()
+grep -qs '^RF_SANITIZE:BOOL=ON' "$build/CMakeCache.txt" && san=(-fsanitize=address,undefined)
 if [ -f "$lib" ]; then
-    if "$cxx" -std=c++17 -Wall -Werror "${inc[@]}" "$tmp/prog.cpp" -o "$tmp/prog" "$lib" \
+    if "$cxx" -std=c++17 -Wall -Werror "${san[@]}" "${inc[@]}" "$tmp/prog.cpp" -o "$tmp/prog" "$lib" \
         $(pkg-config --libs libprotobuf-c) -lm -pthread 2>"$tmp/err" && "$tmp/prog" >"$tmp/out"; then
         grep -qx "$(sed -n 's/^project(reflecta VERSION \([0-9.]*\).*/\1/p' "$src/CMakeLists.txt") malformed input" "$tmp/out" ||
             { echo "FAIL version/strerror: $(cat "$tmp/out")"; fail=1; }

@@ -3,6 +3,8 @@
 # defined by the static libraries is rf_* (API, or rf__* internal) or a
 # protobuf-c descriptor under reflecta__, so none collides with a host
 # program's own; the shared library, when built, exports only the API.
+# AddressSanitizer's one-definition-rule markers (__odr_asan.NAME, one per
+# instrumented global) are the sanitizer's, not ours, and are not counted.
 set -euo pipefail
 build=$(dirname "${RF_BIN:?}")
 command -v nm >/dev/null || { echo "skip: no nm"; exit 77; }
@@ -10,7 +12,7 @@ fail=0
 for lib in "$build"/libreflecta*.a; do
     [ -f "$lib" ] || continue
     bad=$(nm -g --defined-only "$lib" | awk 'NF==3 {print $3}' |
-        grep -v -e '^rf_' -e '^reflecta__' | sort -u || true)
+        grep -v -e '^rf_' -e '^reflecta__' -e '^__odr_asan\.' | sort -u || true)
     if [ -n "$bad" ]; then
         echo "FAIL $(basename "$lib") defines $(echo "$bad" | wc -l) unprefixed globals" \
             "(make them static or name them rf__*):"
