@@ -94,7 +94,7 @@ static void fk_error(const rf_keys_result *res, int linear, int slerp, double *m
         rf_quat wq[NB], oq[NB];
         rf_vec3 wp[NB], op[NB];
         for (int b = 0; b < NB; b++) {
-            double q[4];
+            double q[4] = {0, 0, 0, 1};
             const float *s = rot + (b * NF + k) * 4;
             rf_quat o = rf_quat_make(s[0], s[1], s[2], s[3]), r = o;
             if (res->rot[b].count) {
