@@ -282,7 +282,9 @@ static void test_unity_frame(void)
     rf_write_options opt;
     uint64_t id;
     rf_write_options_init(&opt);
-    opt.keys = "all"; /* these check one key a frame */
+    opt.keys = "all";     /* these check one key a frame */
+    opt.space_camera = 1; /* the solve as it is, in the export frame */
+    opt.no_foot_lock = 1;
     opt.fps = 10;
     char *text = export_text("Ges01_wavehand.csv", 0, "test_anim_frame.anim", &opt, NULL);
     REQUIRE(text);

@@ -526,7 +526,9 @@ static void test_write_body(void)
     char in[512], out[512];
     doc d;
     rf_take take;
-    rf_motion m;
+    rf_export_body eb;
+    rf_write_options wo;
+    rf_solve_options so;
     test_data_path(in, sizeof in, "Ges01_wavehand.csv");
     tmp_file(out, sizeof out, "test_gltf_body.glb");
     rf_write_options all;
@@ -551,7 +553,11 @@ static void test_write_body(void)
     REQUIRE(rf_take_read_file(&take, in, RF_FMT_UNKNOWN) == 0);
     uint64_t id;
     REQUIRE(rf_take_body_ids(&take, &id, 1) == 1);
-    REQUIRE(rf_solve_body(&m, &take, id, "mecanim", NULL) == 0);
+    /* What the writer does: the solve, grounded (standard space, feet). */
+    rf_write_options_init(&wo);
+    rf_solve_options_init(&so);
+    REQUIRE(rf_export_solve(&eb, &take, id, "mecanim", &so, &wo, rf_vec3_make(0, 0, 1)) == 0);
+    const rf_motion m = eb.motion;
     int hips = find_node(&d, "Hips");
     REQUIRE(hips >= 0);
     int in_acc, out_acc, comps;
@@ -604,7 +610,7 @@ static void test_write_body(void)
             worst = fmax(worst, rf_vec3_distance(ours[b], file[b]));
     }
     CHECK(worst < 1e-5);
-    rf_motion_dispose(&m);
+    rf_export_body_dispose(&eb);
     rf_take_dispose(&take);
     doc_free(&d);
 }

@@ -718,6 +718,8 @@ static void test_bvh_writer(void)
     make_take(&take, N_SAMPLES, spin_pose, 0, joints);
     test_tmp_path(path, sizeof path, "solve_writer.bvh");
     rf_write_options_init(&opt);
+    opt.space_camera = 1; /* the solve as it is, in the export frame */
+    opt.no_foot_lock = 1;
     opt.fps = 60.0f;
     opt.units_m = 1;
     opt.channel_order = "ZYX";
@@ -765,6 +767,7 @@ static void test_bvh_writer(void)
     test_tmp_path(p2, sizeof p2, "solve_two.body2.bvh");
     rf_write_options_init(&opt);
     opt.rig = "mixamo";
+    opt.space_camera = 1; /* the sensor's frame: body 2 a metre to its left */
     REQUIRE(rf_writer_open(&w, path, RF_FMT_BVH, &take.meta, &opt) == 0);
     for (size_t i = 0; i < take.count; i++) {
         rf_frame_copy(&two, &take.frames[i]);

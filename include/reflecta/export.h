@@ -16,7 +16,9 @@
 
 #include "reflecta/common.h"
 #include "reflecta/face.h"
+#include "reflecta/footlock.h"
 #include "reflecta/format.h"
+#include "reflecta/solve.h"
 #include "reflecta/take.h"
 
 RF_BEGIN_DECL
@@ -79,6 +81,35 @@ RF_EXTERN int rf_export_face_sample(const rf_export_face *face, int64_t t_us, fl
  * its time in *t_us. */
 RF_EXTERN void rf_export_face_at(const rf_export_face *face, size_t k, float *out, int64_t *t_us);
 RF_EXTERN void rf_export_face_dispose(rf_export_face *face);
+
+/* ---- a body solved for export ---- */
+
+typedef struct {
+    rf_motion motion; /* the solve, in the export's space */
+    uint8_t *contact; /* motion.count RF_CONTACT_* of each sample (the performer's feet) */
+    int has_floor;    /* floor below is known */
+    float floor[4];   /* the floor in the motion's frame (n . p + d = 0) */
+    int standard;     /* 1: in the standard space (the floor y = 0) */
+    rf_footlock_stats lock;
+} rf_export_body;
+
+/*
+ * Solves body id of take onto rig (rf_solve_body) and grounds it: unless
+ * opt->space_camera, the motion moves into the standard space (ground.h)
+ * of the take's first body (shared by all bodies, so several people keep
+ * their places), facing `forward` of the export frame ((0,0,1): glTF,
+ * BVH); unless opt->no_foot_lock, the take's contacts (detected into the
+ * take when it carries none) lock the feet (footlock.h). Custom takes and
+ * takes without a floor are solved as they are. Free with
+ * rf_export_body_dispose. Errors as rf_solve_body's.
+ */
+int rf_export_solve(rf_export_body *out, rf_take *take, uint64_t id, const char *rig,
+                    const rf_solve_options *so, const rf_write_options *opt, rf_vec3 forward);
+void rf_export_body_dispose(rf_export_body *b);
+/* The contact intervals of foot bit (RF_CONTACT_*) of b: writes at most max
+ * [start, end] pairs of sample times (microseconds) and returns how many
+ * there are. */
+size_t rf_export_contact_spans(const rf_export_body *b, uint8_t bit, int64_t *spans, size_t max);
 
 /* Checks the options every rig exporter shares: a built-in rig, only on a
  * Kinect take, and a known face map. where names the output in errors. */

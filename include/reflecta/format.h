@@ -118,6 +118,8 @@ typedef struct {
     int units_m;               /* BVH: 1 = metres, 0 = centimetres */
     const char *channel_order; /* BVH rotation order, e.g. "ZXY" */
     int mirror;                /* 1 = mirror left/right */
+    int space_camera;          /* 1 = keep the sensor's space; 0: the standard space (ground.h) */
+    int no_foot_lock;          /* 1 = feet not locked during floor contacts (footlock.h) */
     const char *calibration;   /* calibration preset or file; NULL = solve */
     /* face export */
     const char *face_map;  /* "mixamo", "arkit", "vrm", "kinect"; NULL = format default */

@@ -58,11 +58,20 @@ typedef struct {
 
 enum { RF_LEFT = 0, RF_RIGHT = 1 };
 
+/* Foot contacts of a body sample (rf_body.contact), the performer's own
+ * feet: set by the contact detector (ground.h), carried by .mocap and the
+ * take JSON. */
+enum {
+    RF_CONTACT_LEFT = 1u << 0, /* the left foot (FootLeft/AnkleLeft) is on the floor */
+    RF_CONTACT_RIGHT = 1u << 1 /* the right foot */
+};
+
 typedef struct {
     uint64_t id;           /* tracking id */
     uint8_t state;         /* rf_tracking of the body as a whole */
     uint8_t hand_state[2]; /* rf_hand_state, [RF_LEFT], [RF_RIGHT] */
     uint8_t hand_conf[2];  /* rf_confidence */
+    uint8_t contact;       /* RF_CONTACT_* of this sample; 0 when none or not detected */
     rf_joint *joints;      /* joint_count entries (see rf_take_meta), owned by the frame */
 } rf_body;
 
@@ -126,6 +135,11 @@ typedef struct {
     rf_face_set face_set;
     size_t face_channel_count; /* 0..RF_MAX_FACE_CHANNELS */
     char face_channel_names[RF_MAX_FACE_CHANNELS][40];
+    /* The floor in capture space, as the Kinect's FloorClipPlane: the points
+     * p with floor[0..2] . p + floor[3] = 0, the unit normal pointing up,
+     * floor[3] the sensor's height above the floor. Valid when has_floor. */
+    uint8_t has_floor;
+    float floor[4];
 } rf_take_meta;
 
 /* Fills meta for a Kinect v2 take (25 joints, names and hierarchy), no face. */

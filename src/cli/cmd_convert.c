@@ -48,6 +48,12 @@ void cmd_convert_help(void)
         "  --no-mirror         .bvh: do not mirror (default for exports)\n"
         "  --calibration C     .bvh: the original's calibrated path with the preset\n"
         "                      reflecta-2015 or a calibration file (needs orientations)\n"
+        "  --space SPACE       .bvh, .anim, .glb/.gltf: standard (default: the origin under\n"
+        "                      the performer's first position on the floor, +Y up, facing\n"
+        "                      the target's forward: +Z for glTF and BVH, Unity's +Z) or\n"
+        "                      camera (the sensor's space, as captured)\n"
+        "  --no-foot-lock      .bvh, .anim, .glb/.gltf: do not hold the feet during floor\n"
+        "                      contacts (default: locked by leg IK, never below the floor)\n"
         "  --face MAP          map face channels: mixamo (Fuse 50, 0..100), arkit (ARKit 52,\n"
         "                      0..1), vrm (VRM 1.0 presets, 0..1), kinect (raw units)\n"
         "  --face-calib FILE   Kinect face ranges: the original's Face.calib XML or a text file\n"
@@ -222,6 +228,15 @@ int cmd_convert(int argc, char **argv)
             bvh_changes = 1;
         } else if (strcmp(a, "--no-mirror") == 0) {
             opt.mirror = 0;
+        } else if (strcmp(a, "--space") == 0) {
+            if (i + 1 >= argc ||
+                (strcmp(argv[i + 1], "standard") != 0 && strcmp(argv[i + 1], "camera") != 0))
+                return cli_usage_error("convert", "--space needs standard or camera");
+            opt.space_camera = strcmp(argv[++i], "camera") == 0;
+            bvh_changes = 1;
+        } else if (strcmp(a, "--no-foot-lock") == 0) {
+            opt.no_foot_lock = 1;
+            bvh_changes = 1;
         } else if (strcmp(a, "--calibration") == 0) {
             if (i + 1 >= argc)
                 return cli_usage_error("convert", "--calibration needs reflecta-2015 or a file");

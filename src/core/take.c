@@ -99,6 +99,7 @@ static void body_reset(rf_body *b, uint64_t id, size_t joint_count)
     b->state = RF_TRACK_TRACKED;
     b->hand_state[0] = b->hand_state[1] = RF_HAND_UNKNOWN;
     b->hand_conf[0] = b->hand_conf[1] = RF_CONF_LOW;
+    b->contact = 0;
     for (size_t j = 0; j < joint_count; j++) {
         b->joints[j].pos = rf_vec3_make(0, 0, 0);
         b->joints[j].rot = rf_quat_identity();

@@ -636,22 +636,24 @@ static int anim_write_body(FILE *fp, const char *path, anim_writer *aw, const ui
                            const anim_setup *su, const rf_solve_options *so)
 {
     anim_clip cl;
-    rf_motion m;
+    rf_export_body eb;
     char name[256];
     int err, solved = 0;
     memset(&cl, 0, sizeof cl);
     if (id) {
         const char *rig = aw->take.meta.joint_set == RF_JOINTS_KINECT2 ? su->rig : NULL;
-        if ((err = rf_solve_body(&m, &aw->take, *id, rig, so)) < 0) {
+        /* Unity: the writer turns z to -z, so the rig faces -Z to face Unity's +Z. */
+        if ((err = rf_export_solve(&eb, &aw->take, *id, rig, so, &aw->w->opt,
+                                   rf_vec3_make(0, 0, -1))) < 0) {
             char msg[512];
             snprintf(msg, sizeof msg, "%s", rf_error_last()->message);
             return rf_error_set(err, path, 0, 0, "%s", msg);
         }
         solved = 1;
     }
-    err = anim_sample(&cl, solved ? &m : NULL, face, g, su, &aw->w->opt, path);
+    err = anim_sample(&cl, solved ? &eb.motion : NULL, face, g, su, &aw->w->opt, path);
     if (err == 0)
-        err = anim_keys(&cl, solved ? &m : NULL, g, &aw->w->opt, path);
+        err = anim_keys(&cl, solved ? &eb.motion : NULL, g, &aw->w->opt, path);
     if (err == 0) {
         anim_clip_name(name, sizeof name, path);
         locale_t c = newlocale(LC_NUMERIC_MASK, "C", (locale_t)0);
@@ -665,7 +667,7 @@ static int anim_write_body(FILE *fp, const char *path, anim_writer *aw, const ui
             err = rf_error_set(RF_EIO, path, 0, 0, "write failed: %s", strerror(errno));
     }
     if (solved)
-        rf_motion_dispose(&m);
+        rf_export_body_dispose(&eb);
     anim_clip_free(&cl);
     return err;
 }

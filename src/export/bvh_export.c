@@ -172,16 +172,17 @@ static int bvh_fail_at(int err, const char *path)
 }
 
 /* Solves one body and writes it to fp. */
-static int bvh_write_body(FILE *fp, const rf_take *take, uint64_t id, const char *rig,
-                          const rf_solve_options *so, const bvh_grid *g, const char *path)
+static int bvh_write_body(FILE *fp, rf_take *take, uint64_t id, const char *rig,
+                          const rf_solve_options *so, const rf_write_options *opt,
+                          const bvh_grid *g, const char *path)
 {
-    rf_motion m;
+    rf_export_body eb;
     rf_bvh bvh;
-    int err = rf_solve_body(&m, take, id, rig, so);
+    int err = rf_export_solve(&eb, take, id, rig, so, opt, rf_vec3_make(0, 0, 1));
     if (err < 0)
         return bvh_fail_at(err, path);
-    err = bvh_from_motion(&bvh, &m, g);
-    rf_motion_dispose(&m);
+    err = bvh_from_motion(&bvh, &eb.motion, g);
+    rf_export_body_dispose(&eb);
     if (err < 0)
         return err;
     err = rf_bvh_write(fp, &bvh);
@@ -192,10 +193,11 @@ static int bvh_write_body(FILE *fp, const rf_take *take, uint64_t id, const char
 }
 
 typedef struct {
-    const rf_take *take;
+    rf_take *take;
     uint64_t id;
     const char *rig;
     const rf_solve_options *so;
+    const rf_write_options *opt;
     const bvh_grid *g;
     const char *path;
 } bvh_body_job;
@@ -203,7 +205,7 @@ typedef struct {
 static int bvh_body_job_write(FILE *fp, void *ctx)
 {
     const bvh_body_job *j = ctx;
-    return bvh_write_body(fp, j->take, j->id, j->rig, j->so, j->g, j->path);
+    return bvh_write_body(fp, j->take, j->id, j->rig, j->so, j->opt, j->g, j->path);
 }
 
 static int cmp_i64(const void *a, const void *b)
@@ -298,13 +300,13 @@ static int bvh_w_finish(void *impl)
         if ((size_t)opt->body >= n)
             return rf_error_set(RF_EINVAL, w->path, 0, 0, "body %d asked, the take has %zu",
                                 opt->body, n);
-        return bvh_write_body(w->fp, &bw->take, ids[opt->body], opt->rig, &so, &g, w->path);
+        return bvh_write_body(w->fp, &bw->take, ids[opt->body], opt->rig, &so, opt, &g, w->path);
     }
-    if ((err = bvh_write_body(w->fp, &bw->take, ids[0], opt->rig, &so, &g, w->path)) < 0)
+    if ((err = bvh_write_body(w->fp, &bw->take, ids[0], opt->rig, &so, opt, &g, w->path)) < 0)
         return err;
     for (size_t k = 0; n > 1 && k < n; k++) {
         rf_export_body_path(path, sizeof path, w->path, ".bvh", k + 1);
-        bvh_body_job job = {&bw->take, ids[k], opt->rig, &so, &g, path};
+        bvh_body_job job = {&bw->take, ids[k], opt->rig, &so, opt, &g, path};
         if ((err = rf_export_write_file(path, bvh_body_job_write, &job)) < 0)
             return err;
     }

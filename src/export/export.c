@@ -11,6 +11,7 @@
 
 #include "reflecta/error.h"
 #include "reflecta/export.h"
+#include "reflecta/ground.h"
 #include "reflecta/skeleton.h"
 #include "reflecta/sys/error.h"
 
@@ -231,4 +232,81 @@ int rf_export_check_options(const rf_write_options *opt, const rf_take_meta *met
     if (opt->face_map && !rf_face_map_find(opt->face_map))
         return rf_error_set(RF_ENOTFOUND, where, 0, 0, "unknown face map '%s'", opt->face_map);
     return 0;
+}
+
+/* ---- a body solved for export ---- */
+
+int rf_export_solve(rf_export_body *out, rf_take *take, uint64_t id, const char *rig,
+                    const rf_solve_options *so, const rf_write_options *opt, rf_vec3 forward)
+{
+    memset(out, 0, sizeof *out);
+    int err = rf_solve_body(&out->motion, take, id, rig, so);
+    if (err < 0)
+        return err;
+    size_t n = out->motion.count;
+    out->contact = calloc(n ? n : 1, 1);
+    if (!out->contact) {
+        rf_motion_dispose(&out->motion);
+        return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
+    }
+    float plane[4];
+    if (take->meta.joint_set != RF_JOINTS_KINECT2 || rf_ground_floor(plane, take) < 0)
+        return 0; /* nothing to stand on: as solved */
+    int mirror = so ? so->mirror : 0;
+    out->has_floor = 1;
+    rf_ground_plane_to_export(out->floor, plane, mirror);
+    if (!opt->space_camera) {
+        /* One space for every body of the take, the first performer's, so
+         * that several people keep where they stand to each other. */
+        rf_ground_space space;
+        uint64_t first = id;
+        rf_take_body_ids(take, &first, 1);
+        if (rf_ground_space_make(&space, take, first, plane, mirror, forward) == 0) {
+            rf_ground_space_apply(&out->motion, &space);
+            rf_ground_plane_apply(out->floor, out->floor, &space);
+            out->standard = 1;
+        }
+    }
+    if (opt->no_foot_lock)
+        return 0;
+    if (!rf_ground_has_contacts(take) && (err = (int)rf_ground_contacts(take, plane, NULL)) < 0) {
+        rf_export_body_dispose(out);
+        return err;
+    }
+    rf_footlock_contacts(out->contact, &out->motion, take);
+    if ((err = rf_footlock_apply(&out->motion, out->contact, mirror, out->floor, NULL,
+                                 &out->lock)) < 0) {
+        rf_export_body_dispose(out);
+        return err;
+    }
+    return 0;
+}
+
+void rf_export_body_dispose(rf_export_body *b)
+{
+    rf_motion_dispose(&b->motion);
+    free(b->contact);
+    memset(b, 0, sizeof *b);
+}
+
+size_t rf_export_contact_spans(const rf_export_body *b, uint8_t bit, int64_t *spans, size_t max)
+{
+    size_t k = 0;
+    const rf_motion *m = &b->motion;
+    for (size_t i = 0; i < m->count;) {
+        if (!(b->contact[i] & bit)) {
+            i++;
+            continue;
+        }
+        size_t j = i;
+        while (j + 1 < m->count && (b->contact[j + 1] & bit))
+            j++;
+        if (k < max) {
+            spans[2 * k] = m->t_us[i];
+            spans[2 * k + 1] = m->t_us[j];
+        }
+        k++;
+        i = j + 1;
+    }
+    return k;
 }

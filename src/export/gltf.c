@@ -347,10 +347,46 @@ done:
 
 /* ---- a body ---- */
 
-static int gltf_body(gltf_doc *d, const rf_motion *m, size_t k, const rf_export_face *face,
+/* The body node's extras.reflecta: its space, its floor (this node's
+ * frame) and its feet's contacts as [start, end] seconds. */
+static void gltf_body_extras(gltf_doc *d, cJSON *node, const rf_export_body *eb)
+{
+    cJSON *r = rf__gltf_set_obj(d, rf__gltf_set_obj(d, node, "extras"), "reflecta");
+    rf__gltf_set_str(d, r, "space", eb->standard ? "standard" : "camera");
+    if (eb->has_floor)
+        rf__gltf_set_floats(d, r, "floor", eb->floor, 4);
+    cJSON *c = rf__gltf_set_obj(d, r, "contacts");
+    static const char *const names[2] = {"left", "right"};
+    for (int k = 0; k < 2; k++) {
+        uint8_t bit = k == 0 ? RF_CONTACT_LEFT : RF_CONTACT_RIGHT;
+        size_t n = rf_export_contact_spans(eb, bit, NULL, 0);
+        int64_t *sp = malloc((n ? n : 1) * 2 * sizeof *sp);
+        cJSON *arr = rf__gltf_set_arr(d, c, names[k]);
+        if (!sp) {
+            d->failed = 1;
+            return;
+        }
+        rf_export_contact_spans(eb, bit, sp, n);
+        for (size_t i = 0; i < n; i++) {
+            float v[2] = {(float)((double)sp[2 * i] * 1e-6), (float)((double)sp[2 * i + 1] * 1e-6)};
+            cJSON *span = cJSON_CreateArray();
+            if (!span || !arr || !cJSON_AddItemToArray(arr, span)) {
+                cJSON_Delete(span);
+                d->failed = 1;
+                break;
+            }
+            rf__gltf_push_num(d, span, v[0]);
+            rf__gltf_push_num(d, span, v[1]);
+        }
+        free(sp);
+    }
+}
+
+static int gltf_body(gltf_doc *d, const rf_export_body *eb, size_t k, const rf_export_face *face,
                      const rf_export_grid *grid, int64_t gap_us, const rf_keys_options *ko,
                      const char *where)
 {
+    const rf_motion *m = &eb->motion;
     const rf_rig *rig = &m->rig;
     size_t nb = rig->count;
     rf_vec3 rest[RF_MAX_JOINTS];
@@ -366,6 +402,7 @@ static int gltf_body(gltf_doc *d, const rf_motion *m, size_t k, const rf_export_
     snprintf(name, sizeof name, "Body%zu", k + 1);
     cJSON *g = rf__gltf_node(d, name, &group);
     rf__gltf_push_num(d, d->scene_nodes, group);
+    gltf_body_extras(d, g, eb);
     for (size_t i = 0; i < nb; i++) {
         int idx;
         cJSON *n = rf__gltf_node(d, rig->bones[i].name, &idx);
@@ -576,15 +613,16 @@ static int gltf_w_finish(void *impl)
     const char *rig =
         gw->take.meta.joint_set == RF_JOINTS_KINECT2 ? (opt->rig ? opt->rig : "mecanim") : NULL;
     for (size_t k = from; err == 0 && k < to; k++) {
-        rf_motion m;
-        if ((err = rf_solve_body(&m, &gw->take, ids[k], rig, &so)) < 0) {
+        rf_export_body eb;
+        if ((err = rf_export_solve(&eb, &gw->take, ids[k], rig, &so, opt, rf_vec3_make(0, 0, 1))) <
+            0) {
             char msg[512];
             snprintf(msg, sizeof msg, "%s", rf_error_last()->message);
             err = rf_error_set(err, w->path, 0, 0, "%s", msg);
             break;
         }
-        err = gltf_body(&doc, &m, k, k == 0 ? &face : NULL, g, grid.gap_us, &ko, w->path);
-        rf_motion_dispose(&m);
+        err = gltf_body(&doc, &eb, k, k == 0 ? &face : NULL, g, grid.gap_us, &ko, w->path);
+        rf_export_body_dispose(&eb);
     }
     if (err == 0 && n == 0)
         err = gltf_face_only(&doc, &face, g, w->path);

@@ -4,7 +4,7 @@
  * Layout (docs/formats.md):
  *   {"format":"reflecta-take","version":1,"meta":{...},"frames":[
  *     {"t_us":..,"body":true,"face":false,"bodies":[{"id":..,"state":..,
- *      "hands":{...},"joints":[{"name":..,"state":..,"pos":[x,y,z],
+ *      "hands":{...},"contact":{"left":..,"right":..},"joints":[{"name":..,"state":..,"pos":[x,y,z],
  *      "rot":[x,y,z,w]|null}, ...]}], "face":{...}|null}, ...]}
  * Numbers use %.9g, which round-trips float32 exactly; frames were
  * sanitized by the reader, so no NaN reaches the output.
@@ -63,7 +63,10 @@ static void json_body(FILE *fp, const rf_take_meta *meta, const rf_body *b)
         fprintf(fp, "%s\"%s\":{\"state\":\"%s\",\"confidence\":\"%s\"}", h ? "," : "",
                 h ? "right" : "left", st ? st : "Unknown", conf[b->hand_conf[h] ? 1 : 0]);
     }
-    fputs("},\"joints\":[", fp);
+    fprintf(fp, "},\"contact\":{\"left\":%s,\"right\":%s}",
+            (b->contact & RF_CONTACT_LEFT) ? "true" : "false",
+            (b->contact & RF_CONTACT_RIGHT) ? "true" : "false");
+    fputs(",\"joints\":[", fp);
     for (size_t j = 0; j < meta->joint_count; j++) {
         const rf_joint *jt = &b->joints[j];
         fprintf(fp, "%s{\"name\":", j ? "," : "");
@@ -161,7 +164,13 @@ int rf_json_writer_open(rf_writer *w)
             fputc(',', fp);
         json_string(fp, m->face_channel_names[i]);
     }
-    fputs("]},\"frames\":[", fp);
+    fputs("],\"floor\":", fp);
+    if (m->has_floor)
+        fprintf(fp, "[%.9g,%.9g,%.9g,%.9g]", (double)m->floor[0], (double)m->floor[1],
+                (double)m->floor[2], (double)m->floor[3]);
+    else
+        fputs("null", fp);
+    fputs("},\"frames\":[", fp);
     w->ops = &json_ops;
     w->impl = jw;
     return 0;

@@ -276,6 +276,9 @@ static int writer_put_header(mocap_writer *mw)
     h.rotation_scale = MOCAP_ROTATION_SCALE;
     h.weight_scale = MOCAP_WEIGHT_SCALE;
     h.writer = (char *)MOCAP_WRITER;
+    float floor[4] = {m->floor[0], m->floor[1], m->floor[2], m->floor[3]};
+    h.n_floor_clip_plane = m->has_floor ? 4 : 0;
+    h.floor_clip_plane = floor;
 
     int err = writer_put_record(mw, MOCAP_TAG_HEADER, &h.base);
     return err < 0 ? err : writer_flush(mw);
@@ -296,9 +299,9 @@ static int writer_code_body(mocap_writer *mw, const rf_body *b, uint32_t slot)
 
     if (b->state > RF_TRACK_TRACKED || b->hand_state[0] > RF_HAND_LASSO ||
         b->hand_state[1] > RF_HAND_LASSO || b->hand_conf[0] > RF_CONF_HIGH ||
-        b->hand_conf[1] > RF_CONF_HIGH)
-        return rf_error_set(RF_EINVAL, path, 0, 0, "body %u: state or hand state out of range",
-                            slot);
+        b->hand_conf[1] > RF_CONF_HIGH || (b->contact & ~(RF_CONTACT_LEFT | RF_CONTACT_RIGHT)))
+        return rf_error_set(RF_EINVAL, path, 0, 0,
+                            "body %u: state, hand state or contact out of range", slot);
     q->id = b->id;
     for (size_t j = 0; j < jc; j++) {
         const rf_joint *jt = &b->joints[j];
@@ -342,6 +345,8 @@ static int writer_code_body(mocap_writer *mw, const rf_body *b, uint32_t slot)
     mb->hand_left_confidence = b->hand_conf[RF_LEFT];
     mb->has_hand_right_confidence = b->hand_conf[RF_RIGHT] != 0;
     mb->hand_right_confidence = b->hand_conf[RF_RIGHT];
+    mb->has_contact = b->contact != 0;
+    mb->contact = b->contact;
     mb->has_key = !ref;
     mb->key = !ref;
     mb->n_joint_state = jc;
@@ -635,6 +640,21 @@ static int reader_take_header(mocap_reader *mr, const Reflecta__Mocap__Header *h
         return PARSE_ERROR(mr, "header: a quantization scale is missing or zero");
     if (h->has_nominal_fps && !(h->nominal_fps >= 0.0f && h->nominal_fps < 100000.0f))
         return PARSE_ERROR(mr, "header: nominal fps %g out of range", (double)h->nominal_fps);
+    if (h->n_floor_clip_plane != 0) {
+        const float *f = h->floor_clip_plane;
+        double len = h->n_floor_clip_plane == 4
+                         ? sqrt((double)f[0] * f[0] + (double)f[1] * f[1] + (double)f[2] * f[2])
+                         : 0.0;
+        if (h->n_floor_clip_plane != 4 || !isfinite(f[3]) || !(len > 0.9 && len < 1.1))
+            return PARSE_ERROR(mr,
+                               "header: floor clip plane needs 4 finite values and a unit "
+                               "normal (%zu values)",
+                               h->n_floor_clip_plane);
+        m->has_floor = 1;
+        for (int k = 0; k < 3; k++)
+            m->floor[k] = (float)(f[k] / len);
+        m->floor[3] = f[3];
+    }
 
     if ((err = header_string(mr, m->source, sizeof m->source, h->source, "source", 0)) < 0)
         return err;
@@ -710,6 +730,8 @@ static int reader_decode_body(mocap_reader *mr, const Reflecta__Mocap__Body *mb,
         mb->hand_right > RF_HAND_LASSO || mb->hand_left_confidence > RF_CONF_HIGH ||
         mb->hand_right_confidence > RF_CONF_HIGH)
         return PARSE_ERROR(mr, "body %u: body or hand state out of range", index);
+    if (mb->contact & ~(uint32_t)(RF_CONTACT_LEFT | RF_CONTACT_RIGHT))
+        return PARSE_ERROR(mr, "body %u: contact 0x%x has unknown bits", index, mb->contact);
     if (!mb->key && !(ref = coder_find(&mr->coder, mb->id)))
         return PARSE_ERROR(mr, "body %u: delta-coded body id %llu has no previous body", index,
                            (unsigned long long)mb->id);
@@ -722,6 +744,7 @@ static int reader_decode_body(mocap_reader *mr, const Reflecta__Mocap__Body *mb,
     b->hand_state[RF_RIGHT] = (uint8_t)mb->hand_right;
     b->hand_conf[RF_LEFT] = (uint8_t)mb->hand_left_confidence;
     b->hand_conf[RF_RIGHT] = (uint8_t)mb->hand_right_confidence;
+    b->contact = (uint8_t)mb->contact;
     q->id = mb->id;
     for (size_t j = 0; j < jc; j++) {
         uint32_t s = mb->joint_state[j];

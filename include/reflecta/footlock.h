@@ -1,0 +1,67 @@
+/*
+ * footlock.h - feet that stay put: a solved motion's feet held where they
+ * stand while in contact with the floor (ground.h), and never below it.
+ *
+ * Per leg of a built-in rig (the bones at the hip, knee and ankle joints
+ * and the one at the foot joint):
+ *   - each contact (a run of samples with the foot's RF_CONTACT_* bit) gets
+ *     one lock: the ankle's median position across the floor, the foot's
+ *     mean rotation, and a height that puts the foot's lowest point (ankle
+ *     or toe) at the 20th percentile of its heights in the run, and never
+ *     below the floor;
+ *   - the ankle is driven to the lock by two-bone IK on the upper and lower
+ *     leg (the knee kept in its bending plane), the foot turned to the
+ *     lock's rotation; the lock is blended in and out over `release`
+ *     samples before and after the contact, so it lets go smoothly;
+ *   - the root may move along the floor's normal by up to max_shift so
+ *     that each locked leg keeps the extension it was solved with (0 by
+ *     default: the root stays where the capture puts it, the export's
+ *     fidelity to the capture first); where a locked ankle is then out of
+ *     the leg's reach (the sensor's SpineBase rises while the feet stand),
+ *     the leg straightens towards it and the heel lifts with the toe held
+ *     at the lock;
+ *   - outside contacts, a foot whose lowest point is below the floor is
+ *     lifted onto it the same way.
+ * Custom rigs and rigs without those bones are left as they are.
+ */
+#ifndef REFLECTA_FOOTLOCK_H
+#define REFLECTA_FOOTLOCK_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "reflecta/solve.h"
+#include "reflecta/take.h"
+
+typedef struct {
+    int release;         /* samples over which a lock is blended in and out: 4 */
+    float clearance;     /* lowest height of a foot above the floor, metres: 0 */
+    float max_shift;     /* the root moves at most this far along the normal, metres: 0 */
+    float max_off_floor; /* no lock where the solved foot stays this high, metres: 0.10 */
+} rf_footlock_options;
+
+typedef struct {
+    size_t locked;   /* leg samples under a lock (weight > 0) */
+    size_t lifted;   /* leg samples lifted out of the floor */
+    size_t lowered;  /* samples whose root was lowered */
+    float max_lower; /* the largest lowering of the root, metres */
+} rf_footlock_stats;
+
+void rf_footlock_options_init(rf_footlock_options *opt);
+
+/*
+ * The contacts of the samples of motion m (body m->body_id of take, by
+ * time): out gets m->count RF_CONTACT_* values of the performer's feet.
+ */
+void rf_footlock_contacts(uint8_t *out, const rf_motion *m, const rf_take *take);
+
+/*
+ * Applies the lock to m in place. contact: m->count RF_CONTACT_* values of
+ * the performer's feet; mirror: the solve's (the rig's left leg is then the
+ * performer's right); plane: the floor in m's frame (n . p + d = 0, n the
+ * unit up). opt and stats may be NULL. Returns 0, RF_ENOMEM.
+ */
+int rf_footlock_apply(rf_motion *m, const uint8_t *contact, int mirror, const float plane[4],
+                      const rf_footlock_options *opt, rf_footlock_stats *stats);
+
+#endif

@@ -1,0 +1,118 @@
+/*
+ * ground.h - the floor, foot contacts and the standard space of a take.
+ *
+ * Floor. A plane in capture space in the form of the Kinect's
+ * FloorClipPlane: the points p with n . p + w = 0, n the unit normal
+ * pointing up, w the sensor's height above the floor (take.h,
+ * rf_take_meta.floor). A source that carries one (a .mocap with
+ * floor_clip_plane) gives it; otherwise it is estimated from the take's
+ * lowest foot samples (rf_floor_fit): the normal from the body's up
+ * direction (standing performers, camera tilt), refined by a plane through
+ * the feet's low samples when they cover an area (walking), the height a
+ * robust low of the feet's heights (the mean of the lowest 5-20%, so single
+ * low outliers do not pull it down).
+ *
+ * Contacts. A foot is on the floor while its joints (Foot and Ankle, the
+ * performer's own) are low above the floor and slow across it, with
+ * hysteresis: contact starts below on_height and under on_speed, and ends
+ * above off_height or over off_speed. Speed is the horizontal speed of the
+ * foot's joints over the last 0.1 s. The detector is causal (live: one
+ * sample at a time); on a whole take rf_ground_contacts also drops contacts
+ * shorter than min_us and bridges breaks shorter than min_us. Contacts are
+ * written into the take (rf_body.contact), where .mocap, the take JSON and
+ * the exporters find them.
+ *
+ * Standard space (rf_ground_space). The exports' convention: origin under
+ * the performer's first position (SpineBase, the mean of the first samples)
+ * on the floor, +Y up (the floor's normal), the performer facing a given
+ * forward axis (the hips' and shoulders' left-right line of the first
+ * second). It is a rigid transform of the export frame (skeleton.h) that
+ * rf_ground_space_apply puts on a solved motion's root.
+ */
+#ifndef REFLECTA_GROUND_H
+#define REFLECTA_GROUND_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "reflecta/solve.h"
+#include "reflecta/take.h"
+
+/* ---- the floor ---- */
+
+typedef struct rf_floor_fit rf_floor_fit;
+
+/* An empty floor estimate. RF_ENOMEM. */
+int rf_floor_fit_create(rf_floor_fit **out);
+/* Adds the foot and body samples of frame (a Kinect v2 take's; other
+ * joint sets are ignored). RF_ENOMEM. */
+int rf_floor_fit_add(rf_floor_fit *fit, const rf_frame *frame, const rf_take_meta *meta);
+/* Samples added so far that can place the floor (tracked or inferred feet). */
+size_t rf_floor_fit_count(const rf_floor_fit *fit);
+/* The floor from the samples added: 0, or RF_ENOTFOUND with fewer than 5
+ * foot samples (the plane untouched). */
+int rf_floor_fit_solve(const rf_floor_fit *fit, float plane[4]);
+void rf_floor_fit_free(rf_floor_fit *fit);
+
+/* The take's floor: the source's (meta.has_floor; returns 1), else the
+ * estimate from its samples (returns 0). RF_ENOTFOUND when it has no foot
+ * samples or is not a Kinect take; RF_ENOMEM. */
+int rf_ground_floor(float plane[4], const rf_take *take);
+/* Height of p above the floor plane (negative below). */
+float rf_ground_height(const float plane[4], rf_vec3 p);
+
+/* ---- contacts ---- */
+
+typedef struct {
+    float on_height;  /* metres above the floor (the Foot joint) to start a contact: 0.06 */
+    float off_height; /* to end it: 0.10 */
+    float on_speed;   /* m/s across the floor to start: 0.25 */
+    float off_speed;  /* to end: 0.50 */
+    int64_t min_us;   /* whole takes: shorter contacts and breaks are dropped: 100000 */
+} rf_contact_options;
+
+void rf_contact_options_init(rf_contact_options *opt);
+
+/* The causal detector: state per body (by tracking id). */
+typedef struct rf_contact_detector rf_contact_detector;
+
+int rf_contact_detector_create(rf_contact_detector **out, const float plane[4],
+                               const rf_contact_options *opt);
+/* Sets the contact of every body of a body frame (Kinect takes) from its
+ * samples so far. */
+void rf_contact_detector_update(rf_contact_detector *cd, rf_frame *frame);
+void rf_contact_detector_free(rf_contact_detector *cd);
+
+/* Detects the contacts of every body of take against the floor (opt NULL:
+ * defaults) and writes them into the take's bodies, replacing what was
+ * there. Returns the number of foot samples in contact, or RF_ENOMEM. */
+long rf_ground_contacts(rf_take *take, const float plane[4], const rf_contact_options *opt);
+/* 1 when any body of the take carries a contact. */
+int rf_ground_has_contacts(const rf_take *take);
+
+/* ---- the standard space ---- */
+
+/* p -> rot * p + shift, in the export frame (skeleton.h). */
+typedef struct {
+    rf_quat rot;
+    rf_vec3 shift;
+} rf_ground_space;
+
+/* The floor plane of capture space in the export frame (mirror as in
+ * rf_solve_map_position). */
+void rf_ground_plane_to_export(float out[4], const float plane[4], int mirror);
+/* A plane moved by a space: the same points, their coordinates after it. */
+void rf_ground_plane_apply(float out[4], const float plane[4], const rf_ground_space *space);
+/*
+ * The standard space of body body_id of a Kinect take for a solve with the
+ * given mirroring: the floor plane (capture space) becomes y = 0, the
+ * body's first position the origin, its facing `forward` (a horizontal unit
+ * vector of the export frame: (0,0,1) for glTF and BVH). RF_EINVAL for a
+ * custom take, RF_ENOTFOUND when the body never appears.
+ */
+int rf_ground_space_make(rf_ground_space *out, const rf_take *take, uint64_t body_id,
+                         const float plane[4], int mirror, rf_vec3 forward);
+/* Moves a solved motion (its root translation and root rotation) by space. */
+void rf_ground_space_apply(rf_motion *m, const rf_ground_space *space);
+
+#endif

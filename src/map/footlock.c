@@ -1,0 +1,478 @@
+/*
+ * footlock.c - feet held where they stand during floor contacts, by
+ * two-bone leg IK on a solved motion (footlock.h).
+ */
+#include "reflecta/footlock.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "reflecta/error.h"
+#include "reflecta/kinect.h"
+#include "reflecta/skeleton.h"
+
+#define REACH 0.9995f /* of the leg's length: the knee never quite straight */
+
+void rf_footlock_options_init(rf_footlock_options *opt)
+{
+    opt->release = 4;
+    opt->clearance = 0.0f;
+    opt->max_shift = 0.0f;
+    opt->max_off_floor = 0.10f;
+}
+
+void rf_footlock_contacts(uint8_t *out, const rf_motion *m, const rf_take *take)
+{
+    size_t i = 0;
+    memset(out, 0, m->count);
+    for (size_t f = 0; f < take->count && i < m->count; f++) {
+        const rf_frame *fr = &take->frames[f];
+        if (!(fr->flags & RF_FRAME_BODY))
+            continue;
+        for (uint32_t b = 0; b < fr->body_count; b++) {
+            if (fr->bodies[b].id != m->body_id)
+                continue;
+            while (i < m->count && m->t_us[i] < fr->t_us)
+                i++;
+            if (i < m->count && m->t_us[i] == fr->t_us)
+                out[i] = fr->bodies[b].contact;
+            break;
+        }
+    }
+}
+
+/* The bones of one leg. */
+typedef struct {
+    int up, low, foot, toe; /* bone indices; up < 0: no leg */
+    float a, b;             /* upper and lower leg lengths */
+} leg;
+
+static int find_joint_bone(const rf_rig *rig, int joint)
+{
+    for (size_t i = 0; i < rig->count; i++)
+        if (rig->bones[i].joint == joint)
+            return (int)i;
+    return -1;
+}
+
+static leg leg_of(const rf_rig *rig, int side)
+{
+    leg l = {-1, -1, -1, -1, 0, 0};
+    if (!rig->kinect)
+        return l;
+    int hip = side == RF_LEFT ? RF_KJ_HIP_LEFT : RF_KJ_HIP_RIGHT;
+    int up = rf_rig_bone_for_joint(rig, hip);
+    int low = rf_rig_bone_for_joint(rig, hip + 1);
+    int foot = rf_rig_bone_for_joint(rig, hip + 2);
+    int toe = find_joint_bone(rig, hip + 3);
+    if (up <= 0 || low < 0 || foot < 0 || toe < 0 || rig->bones[low].parent != up ||
+        rig->bones[foot].parent != low || rig->bones[toe].parent != foot)
+        return l;
+    l.up = up;
+    l.low = low;
+    l.foot = foot;
+    l.toe = toe;
+    l.a = rf_vec3_length(rig->bones[low].offset);
+    l.b = rf_vec3_length(rig->bones[foot].offset);
+    return l;
+}
+
+typedef struct {
+    const float *plane;
+    rf_vec3 n;
+} floor_ctx;
+
+static float height(const floor_ctx *fc, rf_vec3 p)
+{
+    return rf_vec3_dot(fc->n, p) + fc->plane[3];
+}
+
+static rf_vec3 on_floor(const floor_ctx *fc, rf_vec3 p)
+{
+    return rf_vec3_sub(p, rf_vec3_scale(fc->n, height(fc, p)));
+}
+
+static int cmp_float(const void *a, const void *b)
+{
+    float x = *(const float *)a, y = *(const float *)b;
+    return (x > y) - (x < y);
+}
+
+static float percentile(float *v, size_t n, float q)
+{
+    qsort(v, n, sizeof *v, cmp_float);
+    size_t k = (size_t)(q * (float)(n - 1) + 0.5f);
+    return v[k < n ? k : n - 1];
+}
+
+/* Per leg and sample: FK of the ankle, the foot's world rotation, the toe
+ * offset from the ankle, the hip. */
+typedef struct {
+    rf_vec3 ankle, hip;
+    rf_quat foot_rot;
+    /* the target */
+    rf_vec3 target;
+    rf_quat target_rot;
+    float w;    /* lock weight 0..1 */
+    int active; /* IK to run */
+} leg_sample;
+
+static void fk_sample(const rf_motion *m, size_t i, rf_pose *pose, rf_vec3 *wp, rf_quat *wr)
+{
+    rf_motion_pose(m, i, pose);
+    rf_rig_fk(&m->rig, pose, wp, wr);
+}
+
+static float smoothstep(float x)
+{
+    x = x < 0 ? 0 : x > 1 ? 1 : x;
+    return x * x * (3 - 2 * x);
+}
+
+/* Two-bone IK of leg l of sample i towards s->target, s->target_rot. */
+static void ik_leg(rf_motion *m, size_t i, const leg *l, const leg_sample *s, const rf_vec3 *wp,
+                   const rf_quat *wr, rf_vec3 up)
+{
+    const rf_rig *rig = &m->rig;
+    rf_quat *local = m->local + i * rig->count;
+    rf_vec3 H = wp[l->up], K = wp[l->low], A = wp[l->foot];
+    rf_quat Wp = wr[rig->bones[l->up].parent], Wu = wr[l->up], Wl = wr[l->low];
+    float a = l->a, b = l->b;
+    /* Out of reach: the ankle rises straight above its target (the heel
+     * lifts) rather than sliding towards the hip. */
+    rf_vec3 goal = s->target, D = rf_vec3_sub(goal, H);
+    float reach = REACH * (a + b), dn = rf_vec3_dot(D, up);
+    float disc = dn * dn - rf_vec3_dot(D, D) + reach * reach;
+    if (rf_vec3_length(D) > reach && disc >= 0)
+        goal = rf_vec3_add(goal, rf_vec3_scale(up, -dn + sqrtf(disc)));
+    rf_vec3 ht = rf_vec3_sub(goal, H);
+    float c = rf_vec3_length(ht);
+    if (!(c > 1e-6f) || a < 1e-6f || b < 1e-6f)
+        return;
+    rf_vec3 u = rf_vec3_scale(ht, 1.0f / c);
+    float cmin = fabsf(a - b) + 1e-4f, cmax = REACH * (a + b);
+    c = c < cmin ? cmin : c > cmax ? cmax : c;
+    rf_vec3 T = rf_vec3_add(H, rf_vec3_scale(u, c));
+    /* The bending direction: where the knee is off the hip-ankle line, else
+     * the knee's forward (+Z of the upper leg, knees bend forward). */
+    rf_vec3 ha = rf_vec3_sub(A, H), hk = rf_vec3_sub(K, H);
+    float hal = rf_vec3_length(ha);
+    rf_vec3 pole = rf_quat_rotate(Wu, rf_vec3_make(0, 0, 1));
+    if (hal > 1e-6f) {
+        rf_vec3 ua = rf_vec3_scale(ha, 1.0f / hal);
+        rf_vec3 off = rf_vec3_sub(hk, rf_vec3_scale(ua, rf_vec3_dot(hk, ua)));
+        if (rf_vec3_length(off) > 0.02f * a)
+            pole = off;
+    }
+    rf_vec3 v = rf_vec3_sub(pole, rf_vec3_scale(u, rf_vec3_dot(pole, u)));
+    if (rf_vec3_length(v) < 1e-6f)
+        return;
+    v = rf_vec3_normalize(v);
+    float ca = (a * a + c * c - b * b) / (2 * a * c);
+    ca = ca < -1 ? -1 : ca > 1 ? 1 : ca;
+    float sa = sqrtf(1 - ca * ca);
+    rf_vec3 K2 = rf_vec3_add(H, rf_vec3_add(rf_vec3_scale(u, a * ca), rf_vec3_scale(v, a * sa)));
+    rf_quat d1 = rf_quat_from_to(hk, rf_vec3_sub(K2, H));
+    rf_quat Wu2 = rf_quat_normalize(rf_quat_mul(d1, Wu));
+    rf_vec3 A1 = rf_vec3_add(K2, rf_quat_rotate(d1, rf_vec3_sub(A, K)));
+    rf_quat d2 = rf_quat_from_to(rf_vec3_sub(A1, K2), rf_vec3_sub(T, K2));
+    rf_quat Wl2 = rf_quat_normalize(rf_quat_mul(d2, rf_quat_mul(d1, Wl)));
+    local[l->up] = rf_quat_normalize(rf_quat_mul(rf_quat_conjugate(Wp), Wu2));
+    local[l->low] = rf_quat_normalize(rf_quat_mul(rf_quat_conjugate(Wu2), Wl2));
+    /* An ankle the leg cannot reach: the heel lifts, the toe stays where
+     * the lock puts it across the floor (raised straight up as little as
+     * the foot's length needs). */
+    rf_quat foot = s->target_rot;
+    if (rf_vec3_distance(T, s->target) > 1e-3f) {
+        rf_vec3 off = rf_quat_rotate(foot, rig->bones[l->toe].offset);
+        float len = rf_vec3_length(off);
+        rf_vec3 toe = rf_vec3_add(s->target, off), Dt = rf_vec3_sub(toe, T);
+        float tn = rf_vec3_dot(Dt, up), td = tn * tn - rf_vec3_dot(Dt, Dt) + len * len;
+        if (td >= 0)
+            toe = rf_vec3_add(toe, rf_vec3_scale(up, -tn + sqrtf(td)));
+        rf_vec3 to = rf_vec3_sub(toe, T);
+        if (rf_vec3_length(to) > 1e-4f && len > 1e-4f)
+            foot = rf_quat_normalize(rf_quat_mul(rf_quat_from_to(off, to), foot));
+    }
+    local[l->foot] = rf_quat_normalize(rf_quat_mul(rf_quat_conjugate(Wl2), foot));
+}
+
+/* The lowest height of a foot with its ankle at p turned by r. */
+static float foot_low(const floor_ctx *fc, const rf_rig *rig, const leg *l, rf_vec3 p, rf_quat r)
+{
+    float ha = height(fc, p);
+    float ht = height(fc, rf_vec3_add(p, rf_quat_rotate(r, rig->bones[l->toe].offset)));
+    return ha < ht ? ha : ht;
+}
+
+/* Locks of the contact runs of one leg: fills w, target, target_rot. */
+static int leg_locks(const rf_motion *m, const leg *l, const uint8_t *contact, uint8_t bit,
+                     const floor_ctx *fc, int release, float clearance, float max_off,
+                     leg_sample *s)
+{
+    size_t n = m->count;
+    float *tmp = malloc((n ? n : 1) * 3 * sizeof *tmp);
+    if (!tmp) {
+        return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory for the foot lock");
+    }
+    for (size_t i = 0; i < n; i++) {
+        s[i].w = 0;
+        s[i].target = s[i].ankle;
+        s[i].target_rot = s[i].foot_rot;
+    }
+    for (size_t a = 0; a < n;) {
+        if (!(contact[a] & bit)) {
+            a++;
+            continue;
+        }
+        size_t b = a;
+        while (b + 1 < n && (contact[b + 1] & bit))
+            b++;
+        size_t k = b - a + 1;
+        /* Where: the median across the floor; how: the mean rotation. */
+        float med[3];
+        for (int c = 0; c < 3; c++) {
+            for (size_t i = 0; i < k; i++) {
+                rf_vec3 q = on_floor(fc, s[a + i].ankle);
+                tmp[i] = c == 0 ? q.x : c == 1 ? q.y : q.z;
+            }
+            med[c] = percentile(tmp, k, 0.5f);
+        }
+        /* The foot's turn: that of the sample whose toe points nearest the
+         * median toe direction (means of rotations with a free twist can
+         * point the toe anywhere). */
+        rf_vec3 toe_off = m->rig.bones[l->toe].offset, med_toe;
+        float mt[3];
+        for (int c = 0; c < 3; c++) {
+            for (size_t i = 0; i < k; i++) {
+                rf_vec3 v = rf_quat_rotate(s[a + i].foot_rot, toe_off);
+                tmp[i] = c == 0 ? v.x : c == 1 ? v.y : v.z;
+            }
+            mt[c] = percentile(tmp, k, 0.5f);
+        }
+        med_toe = rf_vec3_make(mt[0], mt[1], mt[2]);
+        size_t best = a;
+        float best_d = INFINITY;
+        for (size_t i = a; i <= b; i++) {
+            float dd = rf_vec3_distance(rf_quat_rotate(s[i].foot_rot, toe_off), med_toe);
+            if (dd < best_d) {
+                best_d = dd;
+                best = i;
+            }
+        }
+        /* How high: the ankle as solved (a low percentile: the sensor's
+         * SpineBase rising lifts the solved feet), the lowest point of the
+         * foot as solved but not below the floor; the toe pitched so that
+         * both hold. */
+        for (size_t i = 0; i < k; i++)
+            tmp[i] = height(fc, s[a + i].ankle);
+        float ank_h = percentile(tmp, k, 0.2f);
+        for (size_t i = 0; i < k; i++)
+            tmp[i] = foot_low(fc, &m->rig, l, s[a + i].ankle, s[a + i].foot_rot);
+        float low = percentile(tmp, k, 0.2f);
+        if (low > max_off) { /* the solved foot does not stand there: no lock */
+            a = b + 1;
+            continue;
+        }
+        low = low < clearance ? clearance : low;
+        ank_h = ank_h < low ? low : ank_h;
+        rf_quat rot = s[best].foot_rot;
+        rf_vec3 v = rf_quat_rotate(rot, toe_off);
+        float len = rf_vec3_length(v), vn = rf_vec3_dot(v, fc->n);
+        rf_vec3 vh = rf_vec3_sub(v, rf_vec3_scale(fc->n, vn));
+        float want_n = low - ank_h; /* the toe this far above the ankle (<= 0) */
+        if (fabsf(want_n - vn) > 1e-4f && len > 1e-4f && rf_vec3_length(vh) > 1e-4f) {
+            want_n = want_n < -len ? -len : want_n;
+            float hl = sqrtf(len * len - want_n * want_n);
+            rf_vec3 v2 =
+                rf_vec3_add(rf_vec3_scale(rf_vec3_normalize(vh), hl), rf_vec3_scale(fc->n, want_n));
+            rot = rf_quat_normalize(rf_quat_mul(rf_quat_from_to(v, v2), rot));
+        }
+        rf_vec3 q = on_floor(fc, rf_vec3_make(med[0], med[1], med[2]));
+        float toe_h = ank_h + rf_vec3_dot(rf_quat_rotate(rot, toe_off), fc->n);
+        float lift = ank_h + (toe_h < low ? low - toe_h : 0);
+        rf_vec3 lock = rf_vec3_add(q, rf_vec3_scale(fc->n, lift));
+        /* Blend in over `release` samples before, out over as many after. */
+        size_t from = a >= (size_t)release ? a - (size_t)release : 0;
+        size_t to = b + (size_t)release < n ? b + (size_t)release : n - 1;
+        for (size_t i = from; i <= to; i++) {
+            float w = 1.0f;
+            if (i < a)
+                w = smoothstep((float)(release + 1 - (int)(a - i)) / (float)(release + 1));
+            else if (i > b)
+                w = smoothstep((float)(release + 1 - (int)(i - b)) / (float)(release + 1));
+            if (w <= s[i].w)
+                continue;
+            s[i].w = w;
+            s[i].target = rf_vec3_lerp(s[i].ankle, lock, w);
+            s[i].target_rot = rf_quat_slerp(s[i].foot_rot, rot, w);
+        }
+        a = b + 1;
+    }
+    free(tmp);
+    return 0;
+}
+
+/* The root lowering that lets the leg reach its target from hip H. */
+static float reach_drop(const floor_ctx *fc, rf_vec3 H, rf_vec3 T, float reach)
+{
+    rf_vec3 D = rf_vec3_sub(H, T);
+    float d2 = rf_vec3_dot(D, D), r2 = reach * reach;
+    if (d2 <= r2)
+        return 0.0f;
+    float an = rf_vec3_dot(D, fc->n);
+    float disc = an * an - (d2 - r2);
+    if (disc < 0)
+        return an > 0 ? an : 0.0f;
+    float drop = an - sqrtf(disc);
+    return drop > 0 ? drop : 0.0f;
+}
+
+/* The signed shift of the root along -n that puts hip H at distance ext
+ * from T (the nearer solution), 0 when none. */
+static float root_shift(const floor_ctx *fc, rf_vec3 H, rf_vec3 T, float ext)
+{
+    rf_vec3 D = rf_vec3_sub(H, T);
+    float an = rf_vec3_dot(D, fc->n);
+    float disc = an * an - (rf_vec3_dot(D, D) - ext * ext);
+    if (disc < 0)
+        return an;
+    float r = sqrtf(disc);
+    float d1 = an - r, d2 = an + r;
+    return fabsf(d1) < fabsf(d2) ? d1 : d2;
+}
+
+int rf_footlock_apply(rf_motion *m, const uint8_t *contact, int mirror, const float plane[4],
+                      const rf_footlock_options *opt, rf_footlock_stats *stats)
+{
+    rf_footlock_options o;
+    rf_footlock_stats st;
+    memset(&st, 0, sizeof st);
+    if (opt)
+        o = *opt;
+    else
+        rf_footlock_options_init(&o);
+    if (stats)
+        *stats = st;
+    size_t n = m->count;
+    leg legs[2] = {leg_of(&m->rig, RF_LEFT), leg_of(&m->rig, RF_RIGHT)};
+    if (n == 0 || (legs[0].up < 0 && legs[1].up < 0))
+        return 0;
+    floor_ctx fc = {plane, rf_vec3_make(plane[0], plane[1], plane[2])};
+    leg_sample *s = malloc(2 * n * sizeof *s);
+    float *drop = calloc(3 * n, sizeof *drop);
+    rf_vec3 *wp = malloc(RF_MAX_JOINTS * sizeof *wp);
+    rf_quat *wr = malloc(RF_MAX_JOINTS * sizeof *wr);
+    rf_pose *pose = malloc(sizeof *pose);
+    int err = 0;
+    if (!s || !drop || !wp || !wr || !pose) {
+        err = rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory for the foot lock");
+        goto out;
+    }
+    /* 1. FK of the legs as solved. */
+    for (size_t i = 0; i < n; i++) {
+        fk_sample(m, i, pose, wp, wr);
+        for (int k = 0; k < 2; k++) {
+            if (legs[k].up < 0)
+                continue;
+            leg_sample *ls = &s[k * n + i];
+            ls->ankle = wp[legs[k].foot];
+            ls->hip = wp[legs[k].up];
+            ls->foot_rot = wr[legs[k].foot];
+        }
+    }
+    /* 2. The locks; the rig's left leg is the performer's right when mirrored. */
+    for (int k = 0; k < 2; k++) {
+        if (legs[k].up < 0)
+            continue;
+        int perf = mirror ? 1 - k : k;
+        uint8_t bit = perf == RF_LEFT ? RF_CONTACT_LEFT : RF_CONTACT_RIGHT;
+        if ((err = leg_locks(m, &legs[k], contact, bit, &fc, o.release, o.clearance,
+                             o.max_off_floor, &s[k * n])) < 0)
+            goto out;
+    }
+    /* 3. Move the root along the floor's normal so that each locked leg
+     * keeps the extension it was solved with (the knee as it bends in the
+     * data, the error going to the root rather than to a knee bent far
+     * forward): the deeper of the two legs' needs, weighted by the lock,
+     * averaged over +-release samples, and never less than what lets a
+     * locked leg reach at all. */
+    for (size_t i = 0; i < n; i++) {
+        int any = 0;
+        float want = 0, need = 0;
+        for (int k = 0; k < 2; k++) {
+            const leg_sample *ls = &s[k * n + i];
+            if (legs[k].up < 0 || ls->w <= 0)
+                continue;
+            float full = REACH * (legs[k].a + legs[k].b);
+            float ext = rf_vec3_distance(ls->hip, ls->ankle);
+            ext = ext > full ? full : ext;
+            float d = ls->w * root_shift(&fc, ls->hip, ls->target, ext);
+            want = !any || d > want ? d : want;
+            float nd = reach_drop(&fc, ls->hip, ls->target, full);
+            need = nd > need ? nd : need;
+            any = 1;
+        }
+        drop[i] = want;
+        drop[n + i] = need;
+    }
+    int r = o.release > 0 ? o.release : 1;
+    for (size_t i = 0; i < n; i++) {
+        double sum = 0;
+        for (int d = -r; d <= r; d++) {
+            long j = (long)i + d;
+            j = j < 0 ? 0 : j >= (long)n ? (long)n - 1 : j;
+            sum += drop[(size_t)j];
+        }
+        float v = (float)(sum / (2 * r + 1));
+        v = drop[n + i] > 0 && v < drop[n + i] ? drop[n + i] : v;
+        drop[2 * n + i] = v > o.max_shift ? o.max_shift : v < -o.max_shift ? -o.max_shift : v;
+    }
+    for (size_t i = 0; i < n; i++) {
+        float d = drop[2 * n + i];
+        if (d == 0)
+            continue;
+        m->root[i] = rf_vec3_sub(m->root[i], rf_vec3_scale(fc.n, d));
+        st.lowered++;
+        st.max_lower = fabsf(d) > st.max_lower ? fabsf(d) : st.max_lower;
+    }
+    /* 4. IK: locked legs to their targets, any foot out of the floor. */
+    for (size_t i = 0; i < n; i++) {
+        fk_sample(m, i, pose, wp, wr);
+        int changed = 0;
+        for (int k = 0; k < 2; k++) {
+            const leg *l = &legs[k];
+            if (l->up < 0)
+                continue;
+            leg_sample ls = s[k * n + i];
+            if (ls.w <= 0) {
+                ls.target = wp[l->foot];
+                ls.target_rot = wr[l->foot];
+            }
+            float low = foot_low(&fc, &m->rig, l, ls.target, ls.target_rot);
+            int lift = low < o.clearance - 1e-5f;
+            if (lift) {
+                ls.target = rf_vec3_add(ls.target, rf_vec3_scale(fc.n, o.clearance - low));
+                st.lifted++;
+            }
+            if (ls.w > 0)
+                st.locked++;
+            if (ls.w <= 0 && !lift)
+                continue;
+            if (changed)
+                fk_sample(m, i, pose, wp, wr);
+            ik_leg(m, i, l, &ls, wp, wr, fc.n);
+            changed = 1;
+        }
+    }
+out:
+    free(s);
+    free(drop);
+    free(wp);
+    free(wr);
+    free(pose);
+    if (stats && err == 0)
+        *stats = st;
+    return err;
+}

@@ -1,0 +1,508 @@
+/*
+ * ground.c - the floor of a take and the feet's contacts with it
+ * (ground.h).
+ */
+#include "reflecta/ground.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "reflecta/error.h"
+#include "reflecta/kinect.h"
+
+#define FIT_MIN_FEET   5
+#define FIT_UP_MAX_DEG 30.0 /* a body up further from the camera's +Y is not trusted */
+#define FIT_TILT_DEG   12.0 /* a plane through the feet may turn the normal this much */
+#define FIT_SPREAD_M   0.25 /* feet spread over this (both ways) to fit a plane */
+
+/* ---- the floor ---- */
+
+struct rf_floor_fit {
+    rf_vec3 *feet; /* tracked foot joint positions */
+    size_t nfeet, capfeet;
+    rf_vec3 *guess; /* inferred ones, used only without enough tracked */
+    size_t nguess, capguess;
+    rf_vec3 *ups; /* body up directions: SpineShoulder - mid ankles */
+    size_t nups, capups;
+};
+
+int rf_floor_fit_create(rf_floor_fit **out)
+{
+    *out = calloc(1, sizeof **out);
+    return *out ? 0 : rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory for the floor");
+}
+
+void rf_floor_fit_free(rf_floor_fit *fit)
+{
+    if (!fit)
+        return;
+    free(fit->feet);
+    free(fit->guess);
+    free(fit->ups);
+    free(fit);
+}
+
+static int push(rf_vec3 **arr, size_t *n, size_t *cap, rf_vec3 v)
+{
+    if (*n == *cap) {
+        size_t nc = *cap ? 2 * *cap : 256;
+        rf_vec3 *p = realloc(*arr, nc * sizeof *p);
+        if (!p)
+            return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory for the floor");
+        *arr = p;
+        *cap = nc;
+    }
+    (*arr)[(*n)++] = v;
+    return 0;
+}
+
+static int joint_ok(const rf_joint *j)
+{
+    return j->state != RF_TRACK_NOT_TRACKED && rf_vec3_is_finite(j->pos);
+}
+
+int rf_floor_fit_add(rf_floor_fit *fit, const rf_frame *frame, const rf_take_meta *meta)
+{
+    if (meta->joint_set != RF_JOINTS_KINECT2 || !(frame->flags & RF_FRAME_BODY))
+        return 0;
+    for (uint32_t b = 0; b < frame->body_count; b++) {
+        const rf_joint *j = frame->bodies[b].joints;
+        if (frame->bodies[b].state == RF_TRACK_NOT_TRACKED)
+            continue;
+        static const int feet[2] = {RF_KJ_FOOT_LEFT, RF_KJ_FOOT_RIGHT};
+        for (int k = 0; k < 2; k++) {
+            const rf_joint *fj = &j[feet[k]];
+            if (!joint_ok(fj))
+                continue;
+            int err = fj->state == RF_TRACK_TRACKED
+                          ? push(&fit->feet, &fit->nfeet, &fit->capfeet, fj->pos)
+                          : push(&fit->guess, &fit->nguess, &fit->capguess, fj->pos);
+            if (err < 0)
+                return RF_ENOMEM;
+        }
+        const rf_joint *ss = &j[RF_KJ_SPINE_SHOULDER], *al = &j[RF_KJ_ANKLE_LEFT],
+                       *ar = &j[RF_KJ_ANKLE_RIGHT];
+        if (ss->state == RF_TRACK_TRACKED && al->state == RF_TRACK_TRACKED &&
+            ar->state == RF_TRACK_TRACKED) {
+            rf_vec3 mid = rf_vec3_scale(rf_vec3_add(al->pos, ar->pos), 0.5f);
+            rf_vec3 up = rf_vec3_sub(ss->pos, mid);
+            if (rf_vec3_length(up) > 0.3f &&
+                push(&fit->ups, &fit->nups, &fit->capups, rf_vec3_normalize(up)) < 0)
+                return RF_ENOMEM;
+        }
+    }
+    return 0;
+}
+
+size_t rf_floor_fit_count(const rf_floor_fit *fit)
+{
+    return fit->nfeet + fit->nguess;
+}
+
+static int cmp_float(const void *a, const void *b)
+{
+    float x = *(const float *)a, y = *(const float *)b;
+    return (x > y) - (x < y);
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* Median of each component (sorts a copy). */
+static rf_vec3 median3(const rf_vec3 *v, size_t n, float *tmp)
+{
+    float out[3];
+    for (int c = 0; c < 3; c++) {
+        for (size_t i = 0; i < n; i++)
+            tmp[i] = c == 0 ? v[i].x : c == 1 ? v[i].y : v[i].z;
+        qsort(tmp, n, sizeof *tmp, cmp_float);
+        out[c] = n % 2 ? tmp[n / 2] : 0.5f * (tmp[n / 2 - 1] + tmp[n / 2]);
+    }
+    return rf_vec3_make(out[0], out[1], out[2]);
+}
+
+/* The floor's height along up: the mean of the lowest 5-20% of the feet's
+ * heights (robust to a few samples far below). */
+static float low_height(const rf_vec3 *feet, size_t n, rf_vec3 up, float *tmp)
+{
+    for (size_t i = 0; i < n; i++)
+        tmp[i] = rf_vec3_dot(up, feet[i]);
+    qsort(tmp, n, sizeof *tmp, cmp_float);
+    size_t a = n / 20, b = n / 5;
+    if (b <= a)
+        b = a + 1;
+    double s = 0;
+    for (size_t i = a; i < b; i++)
+        s += tmp[i];
+    return (float)(s / (double)(b - a));
+}
+
+/* The smallest-eigenvalue eigenvector of a symmetric 3x3 (Jacobi). */
+static rf_vec3 smallest_axis(double m[3][3], double *evals)
+{
+    double v[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    for (int sweep = 0; sweep < 30; sweep++) {
+        for (int p = 0; p < 2; p++)
+            for (int q = p + 1; q < 3; q++) {
+                if (fabs(m[p][q]) < 1e-15)
+                    continue;
+                double th = 0.5 * atan2(2 * m[p][q], m[q][q] - m[p][p]);
+                double c = cos(th), s = sin(th);
+                for (int k = 0; k < 3; k++) {
+                    double mkp = m[k][p], mkq = m[k][q];
+                    m[k][p] = c * mkp - s * mkq;
+                    m[k][q] = s * mkp + c * mkq;
+                }
+                for (int k = 0; k < 3; k++) {
+                    double mpk = m[p][k], mqk = m[q][k];
+                    m[p][k] = c * mpk - s * mqk;
+                    m[q][k] = s * mpk + c * mqk;
+                }
+                for (int k = 0; k < 3; k++) {
+                    double vkp = v[k][p], vkq = v[k][q];
+                    v[k][p] = c * vkp - s * vkq;
+                    v[k][q] = s * vkp + c * vkq;
+                }
+            }
+    }
+    int lo = 0;
+    for (int i = 1; i < 3; i++)
+        if (m[i][i] < m[lo][lo])
+            lo = i;
+    for (int i = 0; i < 3; i++)
+        evals[i] = m[i][i];
+    return rf_vec3_make((float)v[0][lo], (float)v[1][lo], (float)v[2][lo]);
+}
+
+int rf_floor_fit_solve(const rf_floor_fit *fit, float plane[4])
+{
+    size_t n = fit->nfeet;
+    const rf_vec3 *feet = fit->feet;
+    if (n < FIT_MIN_FEET) {
+        n = fit->nguess;
+        feet = fit->guess;
+    }
+    if (n < FIT_MIN_FEET)
+        return rf_error_set(RF_ENOTFOUND, NULL, 0, 0,
+                            "too few foot samples (%zu) to find the floor", n);
+    size_t tn = n > fit->nups ? n : fit->nups;
+    float *tmp = malloc(tn * sizeof *tmp);
+    if (!tmp)
+        return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory for the floor");
+    rf_vec3 cam_up = rf_vec3_make(0, 1, 0), up = cam_up;
+    if (fit->nups >= FIT_MIN_FEET) {
+        rf_vec3 u = rf_vec3_normalize(median3(fit->ups, fit->nups, tmp));
+        if (rf_vec3_dot(u, cam_up) > (float)cos(FIT_UP_MAX_DEG * RF_PI / 180.0))
+            up = u;
+    }
+    float h = low_height(feet, n, up, tmp);
+    /* Feet that cover an area: a plane through their low samples. */
+    double c[3] = {0, 0, 0}, m[3][3] = {{0}};
+    size_t k = 0;
+    for (size_t i = 0; i < n; i++)
+        if (rf_vec3_dot(up, feet[i]) < h + 0.03f) {
+            c[0] += feet[i].x;
+            c[1] += feet[i].y;
+            c[2] += feet[i].z;
+            k++;
+        }
+    if (k >= 50) {
+        for (int a = 0; a < 3; a++)
+            c[a] /= (double)k;
+        for (size_t i = 0; i < n; i++) {
+            const rf_vec3 p = feet[i];
+            if (!(rf_vec3_dot(up, p) < h + 0.03f))
+                continue;
+            double d[3] = {p.x - c[0], p.y - c[1], p.z - c[2]};
+            for (int a = 0; a < 3; a++)
+                for (int b = 0; b < 3; b++)
+                    m[a][b] += d[a] * d[b] / (double)k;
+        }
+        double ev[3];
+        rf_vec3 nrm = rf_vec3_normalize(smallest_axis(m, ev));
+        qsort(ev, 3, sizeof *ev, cmp_double);
+        if (rf_vec3_dot(nrm, up) < 0)
+            nrm = rf_vec3_scale(nrm, -1.0f);
+        /* Both in-plane spreads wide enough, and a plausible tilt. */
+        if (sqrt(ev[1]) > FIT_SPREAD_M / 2.5 &&
+            rf_vec3_dot(nrm, up) > (float)cos(FIT_TILT_DEG * RF_PI / 180.0)) {
+            up = nrm;
+            h = low_height(feet, n, up, tmp);
+        }
+    }
+    free(tmp);
+    plane[0] = up.x;
+    plane[1] = up.y;
+    plane[2] = up.z;
+    plane[3] = -h;
+    return 0;
+}
+
+float rf_ground_height(const float plane[4], rf_vec3 p)
+{
+    return plane[0] * p.x + plane[1] * p.y + plane[2] * p.z + plane[3];
+}
+
+int rf_ground_floor(float plane[4], const rf_take *take)
+{
+    if (take->meta.joint_set != RF_JOINTS_KINECT2)
+        return rf_error_set(RF_ENOTFOUND, NULL, 0, 0, "no floor for a take without Kinect feet");
+    if (take->meta.has_floor) {
+        memcpy(plane, take->meta.floor, 4 * sizeof *plane);
+        return 1;
+    }
+    rf_floor_fit *fit;
+    int err = rf_floor_fit_create(&fit);
+    for (size_t f = 0; err == 0 && f < take->count; f++)
+        err = rf_floor_fit_add(fit, &take->frames[f], &take->meta);
+    if (err == 0)
+        err = rf_floor_fit_solve(fit, plane);
+    rf_floor_fit_free(fit);
+    return err;
+}
+
+/* ---- contacts ---- */
+
+void rf_contact_options_init(rf_contact_options *opt)
+{
+    opt->on_height = 0.06f;
+    opt->off_height = 0.10f;
+    opt->on_speed = 0.25f;
+    opt->off_speed = 0.50f;
+    opt->min_us = 100000;
+}
+
+#define CD_RING   16
+#define CD_SLOTS  (2 * RF_MAX_BODIES)
+#define CD_SPAN   100000 /* speed over the last 0.1 s */
+#define CD_GAP_US 500000 /* a body unseen this long starts over */
+
+typedef struct {
+    uint64_t id;
+    int used;
+    int64_t t[CD_RING];
+    rf_vec3 p[2][CD_RING]; /* per foot: the mean of Foot and Ankle */
+    uint8_t ok[2][CD_RING];
+    size_t n, head; /* samples in the ring; the next write */
+    uint8_t contact;
+    int64_t last_t;
+} cd_slot;
+
+struct rf_contact_detector {
+    float plane[4];
+    rf_contact_options opt;
+    cd_slot slot[CD_SLOTS];
+    uint64_t tick;
+};
+
+int rf_contact_detector_create(rf_contact_detector **out, const float plane[4],
+                               const rf_contact_options *opt)
+{
+    rf_contact_detector *cd = calloc(1, sizeof *cd);
+    if (!cd)
+        return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory for the contact detector");
+    memcpy(cd->plane, plane, sizeof cd->plane);
+    if (opt)
+        cd->opt = *opt;
+    else
+        rf_contact_options_init(&cd->opt);
+    *out = cd;
+    return 0;
+}
+
+void rf_contact_detector_free(rf_contact_detector *cd)
+{
+    free(cd);
+}
+
+static cd_slot *cd_find(rf_contact_detector *cd, uint64_t id, int64_t t)
+{
+    cd_slot *free_slot = NULL, *oldest = &cd->slot[0];
+    for (int i = 0; i < CD_SLOTS; i++) {
+        cd_slot *s = &cd->slot[i];
+        if (s->used && s->id == id) {
+            if (t - s->last_t > CD_GAP_US || t < s->last_t)
+                s->n = s->head = 0, s->contact = 0;
+            return s;
+        }
+        if (!s->used && !free_slot)
+            free_slot = s;
+        if (s->used && s->last_t < oldest->last_t)
+            oldest = s;
+    }
+    cd_slot *s = free_slot ? free_slot : oldest;
+    memset(s, 0, sizeof *s);
+    s->used = 1;
+    s->id = id;
+    return s;
+}
+
+/* Horizontal speed of foot k over the last CD_SPAN, or 0 with one sample. */
+static float cd_speed(const rf_contact_detector *cd, const cd_slot *s, int k)
+{
+    size_t now = (s->head + CD_RING - 1) % CD_RING;
+    if (!s->ok[k][now])
+        return 0.0f;
+    for (size_t back = 1; back < s->n; back++) {
+        size_t i = (s->head + CD_RING - 1 - back) % CD_RING;
+        int64_t dt = s->t[now] - s->t[i];
+        if (!s->ok[k][i])
+            break;
+        if (dt >= CD_SPAN || back == s->n - 1) {
+            if (dt <= 0)
+                return 0.0f;
+            rf_vec3 d = rf_vec3_sub(s->p[k][now], s->p[k][i]);
+            rf_vec3 nrm = rf_vec3_make(cd->plane[0], cd->plane[1], cd->plane[2]);
+            d = rf_vec3_sub(d, rf_vec3_scale(nrm, rf_vec3_dot(d, nrm)));
+            return rf_vec3_length(d) / (float)((double)dt * 1e-6);
+        }
+    }
+    return 0.0f;
+}
+
+void rf_contact_detector_update(rf_contact_detector *cd, rf_frame *frame)
+{
+    static const int foot[2] = {RF_KJ_FOOT_LEFT, RF_KJ_FOOT_RIGHT};
+    static const int ankle[2] = {RF_KJ_ANKLE_LEFT, RF_KJ_ANKLE_RIGHT};
+    static const uint8_t bit[2] = {RF_CONTACT_LEFT, RF_CONTACT_RIGHT};
+    if (!(frame->flags & RF_FRAME_BODY) || frame->joint_count_ < RF_KJ_COUNT)
+        return;
+    for (uint32_t b = 0; b < frame->body_count; b++) {
+        rf_body *body = &frame->bodies[b];
+        cd_slot *s = cd_find(cd, body->id, frame->t_us);
+        s->last_t = frame->t_us;
+        size_t w = s->head;
+        s->t[w] = frame->t_us;
+        for (int k = 0; k < 2; k++) {
+            const rf_joint *fj = &body->joints[foot[k]], *aj = &body->joints[ankle[k]];
+            /* Inferred legs (out of view, occluded) are guesses: a contact
+             * needs the foot or the ankle tracked. */
+            s->ok[k][w] = body->state != RF_TRACK_NOT_TRACKED && joint_ok(fj) &&
+                          (fj->state == RF_TRACK_TRACKED || aj->state == RF_TRACK_TRACKED);
+            s->p[k][w] =
+                joint_ok(aj) ? rf_vec3_scale(rf_vec3_add(fj->pos, aj->pos), 0.5f) : fj->pos;
+        }
+        s->head = (s->head + 1) % CD_RING;
+        if (s->n < CD_RING)
+            s->n++;
+        for (int k = 0; k < 2; k++) {
+            if (!s->ok[k][w]) {
+                s->contact &= (uint8_t)~bit[k];
+                continue;
+            }
+            float h = rf_ground_height(cd->plane, body->joints[foot[k]].pos);
+            float v = cd_speed(cd, s, k);
+            if (s->contact & bit[k]) {
+                if (h > cd->opt.off_height || v > cd->opt.off_speed)
+                    s->contact &= (uint8_t)~bit[k];
+            } else if (h < cd->opt.on_height && v < cd->opt.on_speed) {
+                s->contact |= bit[k];
+            }
+        }
+        body->contact = s->contact;
+    }
+}
+
+/* Whole takes: bridges short breaks, then drops short contacts, of one
+ * body's foot: idx[] are its samples (frame indices, body slots). */
+static long contacts_clean(rf_take *take, const size_t *fi, const uint8_t *bi, size_t n,
+                           uint8_t bit, int64_t min_us)
+{
+#define SAMPLE(i) (take->frames[fi[i]].bodies[bi[i]])
+#define TIME(i)   (take->frames[fi[i]].t_us)
+    /* Bridge: a break between two contacts shorter than min_us. */
+    size_t last_on = (size_t)-1;
+    for (size_t i = 0; i < n; i++) {
+        if (!(SAMPLE(i).contact & bit))
+            continue;
+        if (last_on != (size_t)-1 && i > last_on + 1 && TIME(i) - TIME(last_on) <= min_us)
+            for (size_t j = last_on + 1; j < i; j++)
+                SAMPLE(j).contact |= bit;
+        last_on = i;
+    }
+    /* Drop: contacts shorter than two thirds of min_us. */
+    long on = 0;
+    for (size_t i = 0; i < n;) {
+        if (!(SAMPLE(i).contact & bit)) {
+            i++;
+            continue;
+        }
+        size_t j = i;
+        while (j + 1 < n && (SAMPLE(j + 1).contact & bit))
+            j++;
+        if ((TIME(j) - TIME(i)) * 3 < min_us * 2)
+            for (size_t k = i; k <= j; k++)
+                SAMPLE(k).contact &= (uint8_t)~bit;
+        else
+            on += (long)(j - i + 1);
+        i = j + 1;
+    }
+    return on;
+#undef SAMPLE
+#undef TIME
+}
+
+long rf_ground_contacts(rf_take *take, const float plane[4], const rf_contact_options *opt)
+{
+    rf_contact_options o;
+    if (opt)
+        o = *opt;
+    else
+        rf_contact_options_init(&o);
+    rf_contact_detector *cd = NULL;
+    if (rf_contact_detector_create(&cd, plane, &o) < 0)
+        return RF_ENOMEM;
+    for (size_t f = 0; f < take->count; f++) {
+        rf_frame *fr = &take->frames[f];
+        for (uint32_t b = 0; b < fr->body_count; b++)
+            fr->bodies[b].contact = 0;
+        if (take->meta.joint_set == RF_JOINTS_KINECT2)
+            rf_contact_detector_update(cd, fr);
+    }
+    rf_contact_detector_free(cd);
+    if (take->meta.joint_set != RF_JOINTS_KINECT2)
+        return 0;
+    uint64_t ids[64];
+    size_t nid = rf_take_body_ids(take, ids, 64);
+    nid = nid > 64 ? 64 : nid;
+    size_t *fi = malloc((take->count ? take->count : 1) * sizeof *fi);
+    uint8_t *bi = malloc(take->count ? take->count : 1);
+    if (!fi || !bi) {
+        free(fi);
+        free(bi);
+        return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory for contacts");
+    }
+    long on = 0;
+    for (size_t k = 0; k < nid; k++) {
+        size_t n = 0;
+        for (size_t f = 0; f < take->count; f++) {
+            const rf_frame *fr = &take->frames[f];
+            if (!(fr->flags & RF_FRAME_BODY))
+                continue;
+            for (uint32_t b = 0; b < fr->body_count; b++)
+                if (fr->bodies[b].id == ids[k]) {
+                    fi[n] = f;
+                    bi[n++] = (uint8_t)b;
+                    break;
+                }
+        }
+        on += contacts_clean(take, fi, bi, n, RF_CONTACT_LEFT, o.min_us);
+        on += contacts_clean(take, fi, bi, n, RF_CONTACT_RIGHT, o.min_us);
+    }
+    free(fi);
+    free(bi);
+    return on;
+}
+
+int rf_ground_has_contacts(const rf_take *take)
+{
+    for (size_t f = 0; f < take->count; f++)
+        for (uint32_t b = 0; b < take->frames[f].body_count; b++)
+            if (take->frames[f].bodies[b].contact)
+                return 1;
+    return 0;
+}
