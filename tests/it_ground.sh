@@ -1,0 +1,144 @@
+#!/bin/bash
+# it_ground.sh - the floor, the standard space and the contacts against real
+# peers, on the real capture Ges01 (tests/data):
+#   - Blender imports the default glTF (mecanim) and BVH (--rig kinect): the
+#     lowest toe over the take is on the floor (|z| <= 1 cm), the root
+#     starts over the origin (<= 2 cm across the floor) at hip height, and
+#     the performer faces Blender's front (-Y: the left hip at +X);
+#     --space camera keeps the sensor's space (feet about 1 m below the
+#     origin, the figure metres away);
+#   - the Unity clip: the root's first key over the origin at hip height,
+#     the hips turned to face Unity's +Z;
+#   - contacts and the floor in a .mocap: `protoc --decode` shows them, and
+#     the take JSON converted from it carries the same ones.
+# Exit 77 (skip) only when Blender or protoc is absent and nothing failed.
+set -u
+BIN=${RF_BIN:?RF_BIN not set}
+SRC=${RF_SRC:?RF_SRC not set}
+DATA=${RF_TEST_DATA:-$SRC/tests/data}
+PROTO=${RF_PROTO_DIR:-$SRC/proto}
+TMP=${RF_TMP:-/tmp}/it_ground
+HELPER=$(dirname "$BIN")/tests/test_ground
+GES="$DATA/Ges01_wavehand.csv"
+rm -rf "$TMP"
+mkdir -p "$TMP"
+fail=0
+skipped=0
+
+run() {
+    if ! "$@"; then
+        echo "FAIL: $*"
+        fail=1
+    fi
+}
+run "$BIN" convert -q "$GES" "$TMP/ges01.glb"
+run "$BIN" convert -q "$GES" "$TMP/ges01.bvh" --rig kinect
+run "$BIN" convert -q "$GES" "$TMP/camera.glb" --space camera --no-foot-lock
+run "$BIN" convert -q "$GES" "$TMP/ges01.anim"
+
+# ---- Blender ----
+if ! command -v blender >/dev/null 2>&1; then
+    echo "note: blender not installed; the imports not checked"
+    skipped=1
+else
+    for f in ges01.glb:gltf ges01.bvh:bvh camera.glb:gltf; do
+        file=${f%%:*}
+        kind=${f##*:}
+        blender -b --factory-startup --python "$SRC/tests/blender_ground.py" -- \
+            "$TMP/$file" "$kind" "$TMP/$file.ground" >"$TMP/$file.log" 2>&1
+        if [ ! -s "$TMP/$file.ground" ]; then
+            echo "FAIL: Blender did not import $file (see $TMP/$file.log)"
+            fail=1
+        fi
+    done
+    python3 - "$TMP" <<'PY' || fail=1
+import math, os, sys
+tmp = sys.argv[1]
+def read(name):
+    out = {}
+    for line in open(os.path.join(tmp, name)):
+        k, *v = line.split()
+        out[k] = [float(x) for x in v]
+    return out
+bad = 0
+for name in ("ges01.glb", "ges01.bvh"):
+    if not os.path.exists(os.path.join(tmp, name + ".ground")):
+        continue
+    g = read(name + ".ground")
+    low, (x, y, z), lr = g["lowest_toe"][0], g["root"], g["left_right"][0]
+    ok = abs(low) <= 0.01 and math.hypot(x, y) <= 0.02 and 0.6 <= z <= 1.2 and lr > 0.1
+    print("%s %-10s Blender: lowest toe %+.1f mm, root at (%.3f, %.3f) m across the floor, "
+          "%.3f m up, left hip %+.3f m along X" % ("ok  " if ok else "FAIL", name, 1000 * low,
+                                                  x, y, z, lr))
+    bad |= not ok
+if os.path.exists(os.path.join(tmp, "camera.glb.ground")):
+    g = read("camera.glb.ground")
+    low, (x, y, z) = g["lowest_toe"][0], g["root"]
+    ok = low < -0.8 and math.hypot(x, y) > 2.0
+    print("%s camera.glb --space camera: lowest toe %+.3f m, root %.2f m from the origin" %
+          ("ok  " if ok else "FAIL", low, math.hypot(x, y)))
+    bad |= not ok
+sys.exit(1 if bad else 0)
+PY
+fi
+
+# ---- the Unity clip ----
+python3 - "$TMP/ges01.anim" <<'PY' || fail=1
+import re, sys
+text = open(sys.argv[1]).read()
+pos = text.split("m_PositionCurves:")[1].split("m_ScaleCurves:")[0]
+x, y, z = (float(v) for v in re.search(r"value: \{x: ([-\d.e]+), y: ([-\d.e]+), z: ([-\d.e]+)\}", pos).groups())
+rot = text.split("m_RotationCurves:")[1].split("m_CompressedRotationCurves:")[0]
+block = rot.split("path: Hips\n")[0]
+q = [float(v) for v in re.findall(r"value: \{x: ([-\d.e]+), y: ([-\d.e]+), z: ([-\d.e]+), w: ([-\d.e]+)\}", block)[-1]]
+# The rig's T-pose faces -Z after the writer's z -> -z: facing Unity's +Z is
+# a half turn of the hips about Y.
+ok = abs(x) <= 0.02 and abs(z) <= 0.02 and 0.6 <= y <= 1.2 and abs(q[1]) > 0.9
+print("%s ges01.anim root key (%.3f, %.3f, %.3f) m, hips (%.2f, %.2f, %.2f, %.2f)" %
+      ("ok  " if ok else "FAIL", x, y, z, *q))
+sys.exit(0 if ok else 1)
+PY
+
+# ---- contacts in .mocap and JSON ----
+if [ ! -x "$HELPER" ]; then
+    echo "FAIL: $HELPER not built"
+    fail=1
+elif ! command -v protoc >/dev/null 2>&1; then
+    echo "note: protoc not installed; .mocap not decoded"
+    skipped=1
+else
+    run "$HELPER" --contact-take "$GES" "$TMP/contacts.mocap"
+    run "$BIN" convert -q "$TMP/contacts.mocap" "$TMP/contacts.json"
+    protoc --proto_path="$PROTO" --decode=reflecta.mocap.Take "$PROTO/mocap.proto" \
+        <"$TMP/contacts.mocap" >"$TMP/contacts.txt" 2>"$TMP/protoc.log" || {
+        echo "FAIL: protoc --decode (see $TMP/protoc.log)"
+        fail=1
+    }
+    python3 - "$TMP/contacts.txt" "$TMP/contacts.json" <<'PY' || fail=1
+import json, re, sys
+text = open(sys.argv[1]).read()
+doc = json.load(open(sys.argv[2]))
+plane = [float(v) for v in re.findall(r"floor_clip_plane: ([-\d.e]+)", text)]
+codes = [int(v) for v in re.findall(r"\bcontact: (\d+)", text)]
+bodies = [b for f in doc["frames"] for b in f["bodies"]]
+both = sum(1 for b in bodies if b["contact"]["left"] and b["contact"]["right"])
+some = sum(1 for b in bodies if b["contact"]["left"] or b["contact"]["right"])
+ok = (len(plane) == 4 and doc["meta"]["floor"] is not None and
+      all(abs(a - b) < 1e-6 for a, b in zip(plane, doc["meta"]["floor"])) and
+      len(codes) == some and codes.count(3) == both and some > 0.5 * len(bodies))
+print("%s contacts: protoc sees floor_clip_plane %s and %d bodies with a contact (%d both "
+      "feet); the JSON %d and %d of %d" % ("ok  " if ok else "FAIL",
+      " ".join("%.4f" % p for p in plane), len(codes), codes.count(3), some, both, len(bodies)))
+sys.exit(0 if ok else 1)
+PY
+fi
+
+if [ $fail != 0 ]; then
+    echo "it_ground: FAILED"
+    exit 1
+fi
+if [ $skipped != 0 ]; then
+    echo "it_ground: passed, but a peer is missing (skipped)"
+    exit 77
+fi
+echo "it_ground: passed"
