@@ -20,6 +20,7 @@
 #include "reflecta/ground.h"
 #include "reflecta/kinect.h"
 #include "reflecta/skeleton.h"
+#include "reflecta/solve_live.h"
 
 /* Foot skate (horizontal travel of the ankle and the toe during contact,
  * per second of contact), penetration (deepest point below the floor
@@ -369,6 +370,86 @@ static void test_round_trip(void)
     rf_take_dispose(&back);
 }
 
+/* Live: the pose of each frame as VMC out sends it; after the first 3 s
+ * (the floor) the feet are held while the detector says they stand. */
+static void live_figures(const char *path, const char *name, int lock)
+{
+    rf_take take;
+    rf_solve_live *ls;
+    rf_footlock_live *fl;
+    REQUIRE(rf_take_read_file(&take, path, RF_FMT_UNKNOWN) == 0);
+    REQUIRE(rf_solve_live_create(&ls, &take.meta, "mecanim", NULL) == 0);
+    REQUIRE(rf_footlock_live_create(&fl, 0) == 0);
+    rf_contact_detector *cd = NULL;
+    rf_frame copy;
+    REQUIRE(rf_frame_init(&copy, RF_KJ_COUNT) == 0);
+    double travel = 0, time_s = 0, pen = 0;
+    rf_vec3 prev[2] = {{0, 0, 0}, {0, 0, 0}};
+    uint8_t prev_on = 0;
+    int64_t prev_t = 0;
+    float plane[4], floor[4];
+    for (size_t f = 0; f < take.count; f++) {
+        rf_pose pose;
+        uint64_t id = take.frames[f].body_count ? take.frames[f].bodies[0].id : 0;
+        if (rf_solve_live_update(ls, &take.frames[f], id, &pose) != 1)
+            continue;
+        const rf_rig *rig = rf_solve_live_rig(ls);
+        if (lock)
+            REQUIRE(rf_footlock_live_apply(fl, rig, &take.frames[f], &take.meta, id, &pose) >= 0);
+        else if (rf_footlock_live_floor(fl, plane) == 0)
+            rf_footlock_live_apply(fl, rig, &take.frames[f], &take.meta, id, &pose);
+        if (!rf_footlock_live_floor(fl, plane))
+            continue;
+        if (!cd) {
+            REQUIRE(rf_contact_detector_create(&cd, plane, NULL) == 0);
+            rf_ground_plane_to_export(floor, plane, 0);
+        }
+        rf_frame_copy(&copy, &take.frames[f]);
+        rf_contact_detector_update(cd, &copy);
+        uint8_t on = copy.bodies[0].contact;
+        rf_vec3 wp[RF_MAX_JOINTS];
+        rf_rig_fk(rig, &pose, wp, NULL);
+        for (int k = 0; k < 2; k++) {
+            uint8_t bit = k ? RF_CONTACT_RIGHT : RF_CONTACT_LEFT;
+            rf_vec3 toe = wp[joint_bone(rig, k ? RF_KJ_FOOT_RIGHT : RF_KJ_FOOT_LEFT)];
+            if ((on & bit) && (prev_on & bit)) {
+                travel += rf_vec3_distance(horizontal(floor, toe), horizontal(floor, prev[k]));
+                time_s += (double)(take.frames[f].t_us - prev_t) * 1e-6;
+            }
+            if (on & bit)
+                pen = fmax(pen, -1000.0 * plane_h(floor, toe));
+            prev[k] = toe;
+        }
+        prev_on = on;
+        prev_t = take.frames[f].t_us;
+    }
+    double skate = time_s > 0 ? 100 * travel / time_s : 0;
+    printf("  live %-21s %s: toe skate %.2f cm/s over %.1f foot-seconds, penetration %.1f mm\n",
+           name, lock ? "locked" : "free  ", skate, time_s, pen);
+    if (lock) {
+        CHECK(time_s > 1.0);
+        CHECK(skate <= 1.0);
+        CHECK(pen <= 5.0);
+    }
+    rf_contact_detector_free(cd);
+    rf_frame_dispose(&copy);
+    rf_footlock_live_free(fl);
+    rf_solve_live_free(ls);
+    rf_take_dispose(&take);
+}
+
+static void test_live(void)
+{
+    char path[512];
+    test_data_path(path, sizeof path, "Ges01_wavehand.csv");
+    live_figures(path, "Ges01 (tests/data)", 0);
+    live_figures(path, "Ges01 (tests/data)", 1);
+    if (test_shared_path(path, sizeof path, "kinect2_csv/Ges06_chickenwing.csv")) {
+        live_figures(path, "Ges06_chickenwing", 0);
+        live_figures(path, "Ges06_chickenwing", 1);
+    }
+}
+
 int main(int argc, char **argv)
 {
     if (argc == 4 && strcmp(argv[1], "--contact-take") == 0)
@@ -378,5 +459,6 @@ int main(int argc, char **argv)
     RUN(test_side_view);
     RUN(test_hysteresis);
     RUN(test_round_trip);
+    RUN(test_live);
     return TEST_EXIT();
 }

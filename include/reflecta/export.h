@@ -103,13 +103,15 @@ typedef struct {
  * takes without a floor are solved as they are. Free with
  * rf_export_body_dispose. Errors as rf_solve_body's.
  */
-int rf_export_solve(rf_export_body *out, rf_take *take, uint64_t id, const char *rig,
-                    const rf_solve_options *so, const rf_write_options *opt, rf_vec3 forward);
-void rf_export_body_dispose(rf_export_body *b);
+RF_EXTERN int rf_export_solve(rf_export_body *out, rf_take *take, uint64_t id, const char *rig,
+                              const rf_solve_options *so, const rf_write_options *opt,
+                              rf_vec3 forward);
+RF_EXTERN void rf_export_body_dispose(rf_export_body *b);
 /* The contact intervals of foot bit (RF_CONTACT_*) of b: writes at most max
  * [start, end] pairs of sample times (microseconds) and returns how many
  * there are. */
-size_t rf_export_contact_spans(const rf_export_body *b, uint8_t bit, int64_t *spans, size_t max);
+RF_EXTERN size_t rf_export_contact_spans(const rf_export_body *b, uint8_t bit, int64_t *spans,
+                                         size_t max);
 
 /* Checks the options every rig exporter shares: a built-in rig, only on a
  * Kinect take, and a known face map. where names the output in errors. */

@@ -30,8 +30,12 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "reflecta/common.h"
+#include "reflecta/skeleton.h"
 #include "reflecta/solve.h"
 #include "reflecta/take.h"
+
+RF_BEGIN_DECL
 
 typedef struct {
     int release;         /* samples over which a lock is blended in and out: 4 */
@@ -47,13 +51,13 @@ typedef struct {
     float max_lower; /* the largest lowering of the root, metres */
 } rf_footlock_stats;
 
-void rf_footlock_options_init(rf_footlock_options *opt);
+RF_EXTERN void rf_footlock_options_init(rf_footlock_options *opt);
 
 /*
  * The contacts of the samples of motion m (body m->body_id of take, by
  * time): out gets m->count RF_CONTACT_* values of the performer's feet.
  */
-void rf_footlock_contacts(uint8_t *out, const rf_motion *m, const rf_take *take);
+RF_EXTERN void rf_footlock_contacts(uint8_t *out, const rf_motion *m, const rf_take *take);
 
 /*
  * Applies the lock to m in place. contact: m->count RF_CONTACT_* values of
@@ -61,7 +65,28 @@ void rf_footlock_contacts(uint8_t *out, const rf_motion *m, const rf_take *take)
  * performer's right); plane: the floor in m's frame (n . p + d = 0, n the
  * unit up). opt and stats may be NULL. Returns 0, RF_ENOMEM.
  */
-int rf_footlock_apply(rf_motion *m, const uint8_t *contact, int mirror, const float plane[4],
-                      const rf_footlock_options *opt, rf_footlock_stats *stats);
+RF_EXTERN int rf_footlock_apply(rf_motion *m, const uint8_t *contact, int mirror,
+                                const float plane[4], const rf_footlock_options *opt,
+                                rf_footlock_stats *stats);
+
+/*
+ * Live (VMC out, the viewer): the same lock one solved pose at a time. The
+ * floor is the source's (meta->has_floor), else fitted to the feet of the
+ * first 3 s and then held (no lock before); contacts from the causal
+ * detector (ground.h); a foot locks where it lands, lets go over 4 frames
+ * and never goes below the floor. The root is not moved.
+ */
+typedef struct rf_footlock_live rf_footlock_live;
+
+RF_EXTERN int rf_footlock_live_create(rf_footlock_live **out, int mirror);
+/* Locks the feet of pose (of rig, solved from body body_id of frame) in
+ * place. 1 when a leg was moved, 0 when not, RF_ENOMEM. */
+RF_EXTERN int rf_footlock_live_apply(rf_footlock_live *fl, const rf_rig *rig, const rf_frame *frame,
+                                     const rf_take_meta *meta, uint64_t body_id, rf_pose *pose);
+/* 1 and the floor (capture space) once it is known, else 0. */
+RF_EXTERN int rf_footlock_live_floor(const rf_footlock_live *fl, float plane[4]);
+RF_EXTERN void rf_footlock_live_free(rf_footlock_live *fl);
+
+RF_END_DECL
 
 #endif

@@ -35,31 +35,34 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "reflecta/common.h"
 #include "reflecta/solve.h"
 #include "reflecta/take.h"
+
+RF_BEGIN_DECL
 
 /* ---- the floor ---- */
 
 typedef struct rf_floor_fit rf_floor_fit;
 
 /* An empty floor estimate. RF_ENOMEM. */
-int rf_floor_fit_create(rf_floor_fit **out);
+RF_EXTERN int rf_floor_fit_create(rf_floor_fit **out);
 /* Adds the foot and body samples of frame (a Kinect v2 take's; other
  * joint sets are ignored). RF_ENOMEM. */
-int rf_floor_fit_add(rf_floor_fit *fit, const rf_frame *frame, const rf_take_meta *meta);
+RF_EXTERN int rf_floor_fit_add(rf_floor_fit *fit, const rf_frame *frame, const rf_take_meta *meta);
 /* Samples added so far that can place the floor (tracked or inferred feet). */
-size_t rf_floor_fit_count(const rf_floor_fit *fit);
+RF_EXTERN size_t rf_floor_fit_count(const rf_floor_fit *fit);
 /* The floor from the samples added: 0, or RF_ENOTFOUND with fewer than 5
  * foot samples (the plane untouched). */
-int rf_floor_fit_solve(const rf_floor_fit *fit, float plane[4]);
-void rf_floor_fit_free(rf_floor_fit *fit);
+RF_EXTERN int rf_floor_fit_solve(const rf_floor_fit *fit, float plane[4]);
+RF_EXTERN void rf_floor_fit_free(rf_floor_fit *fit);
 
 /* The take's floor: the source's (meta.has_floor; returns 1), else the
  * estimate from its samples (returns 0). RF_ENOTFOUND when it has no foot
  * samples or is not a Kinect take; RF_ENOMEM. */
-int rf_ground_floor(float plane[4], const rf_take *take);
+RF_EXTERN int rf_ground_floor(float plane[4], const rf_take *take);
 /* Height of p above the floor plane (negative below). */
-float rf_ground_height(const float plane[4], rf_vec3 p);
+RF_EXTERN float rf_ground_height(const float plane[4], rf_vec3 p);
 
 /* ---- contacts ---- */
 
@@ -71,24 +74,25 @@ typedef struct {
     int64_t min_us;   /* whole takes: shorter contacts and breaks are dropped: 100000 */
 } rf_contact_options;
 
-void rf_contact_options_init(rf_contact_options *opt);
+RF_EXTERN void rf_contact_options_init(rf_contact_options *opt);
 
 /* The causal detector: state per body (by tracking id). */
 typedef struct rf_contact_detector rf_contact_detector;
 
-int rf_contact_detector_create(rf_contact_detector **out, const float plane[4],
-                               const rf_contact_options *opt);
+RF_EXTERN int rf_contact_detector_create(rf_contact_detector **out, const float plane[4],
+                                         const rf_contact_options *opt);
 /* Sets the contact of every body of a body frame (Kinect takes) from its
  * samples so far. */
-void rf_contact_detector_update(rf_contact_detector *cd, rf_frame *frame);
-void rf_contact_detector_free(rf_contact_detector *cd);
+RF_EXTERN void rf_contact_detector_update(rf_contact_detector *cd, rf_frame *frame);
+RF_EXTERN void rf_contact_detector_free(rf_contact_detector *cd);
 
 /* Detects the contacts of every body of take against the floor (opt NULL:
  * defaults) and writes them into the take's bodies, replacing what was
  * there. Returns the number of foot samples in contact, or RF_ENOMEM. */
-long rf_ground_contacts(rf_take *take, const float plane[4], const rf_contact_options *opt);
+RF_EXTERN long rf_ground_contacts(rf_take *take, const float plane[4],
+                                  const rf_contact_options *opt);
 /* 1 when any body of the take carries a contact. */
-int rf_ground_has_contacts(const rf_take *take);
+RF_EXTERN int rf_ground_has_contacts(const rf_take *take);
 
 /* ---- the standard space ---- */
 
@@ -100,9 +104,10 @@ typedef struct {
 
 /* The floor plane of capture space in the export frame (mirror as in
  * rf_solve_map_position). */
-void rf_ground_plane_to_export(float out[4], const float plane[4], int mirror);
+RF_EXTERN void rf_ground_plane_to_export(float out[4], const float plane[4], int mirror);
 /* A plane moved by a space: the same points, their coordinates after it. */
-void rf_ground_plane_apply(float out[4], const float plane[4], const rf_ground_space *space);
+RF_EXTERN void rf_ground_plane_apply(float out[4], const float plane[4],
+                                     const rf_ground_space *space);
 /*
  * The standard space of body body_id of a Kinect take for a solve with the
  * given mirroring: the floor plane (capture space) becomes y = 0, the
@@ -110,9 +115,11 @@ void rf_ground_plane_apply(float out[4], const float plane[4], const rf_ground_s
  * vector of the export frame: (0,0,1) for glTF and BVH). RF_EINVAL for a
  * custom take, RF_ENOTFOUND when the body never appears.
  */
-int rf_ground_space_make(rf_ground_space *out, const rf_take *take, uint64_t body_id,
-                         const float plane[4], int mirror, rf_vec3 forward);
+RF_EXTERN int rf_ground_space_make(rf_ground_space *out, const rf_take *take, uint64_t body_id,
+                                   const float plane[4], int mirror, rf_vec3 forward);
 /* Moves a solved motion (its root translation and root rotation) by space. */
-void rf_ground_space_apply(rf_motion *m, const rf_ground_space *space);
+RF_EXTERN void rf_ground_space_apply(rf_motion *m, const rf_ground_space *space);
+
+RF_END_DECL
 
 #endif

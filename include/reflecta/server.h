@@ -52,6 +52,7 @@ typedef struct {
     const char *vmc_out;     /* send VMC bundles to HOST:PORT */
     int vmc_mirror;          /* VMC: the avatar mirrors the performer (vmc_out.h) */
     int vmc_face;            /* VMC: rf_vmc_face, which blend names (0: both) */
+    int vmc_no_foot_lock;    /* VMC: feet not held during floor contacts (footlock.h) */
     const char *filter;      /* filter chain spec (filter.h), NULL or "" for none */
     double duration_s;       /* stop when the frames span this long (source time), 0: never */
     uint64_t max_frames;     /* stop after this many frames, 0: never */

@@ -65,6 +65,8 @@ RF_EXTERN int rf_vmc_out_open(rf_vmc_out **out, const char *host_port);
 /* 1: the avatar mirrors the performer (their left drives its right, face
  * shapes too); 0 (the default): it moves as they do. */
 RF_EXTERN void rf_vmc_out_set_mirror(rf_vmc_out *v, int mirror);
+/* 1 (default): the feet held during floor contacts (footlock.h); 0: off. */
+RF_EXTERN void rf_vmc_out_set_foot_lock(rf_vmc_out *v, int on);
 /* Sends frame as bundles of at most 1472 bytes (an Ethernet MTU less the
  * IP and UDP headers), every bundle of a frame with the same time tag, in
  * order: OK, T, Root/Pos, the bones, the blend values, Apply (only when

@@ -58,6 +58,8 @@ void cmd_serve_help(void)
           "                      first Kinect body on the Mecanim rig, blend shapes\n"
           "  --vmc-face SET      the VMC blend names: vrm (the VRM presets A I U E O, Blink,\n"
           "                      Joy...), arkit (Perfect Sync names) or both (default)\n"
+          "  --no-foot-lock      VMC: do not hold the avatar's feet during floor contacts\n"
+          "                      (default: held, the floor from the first 3 s)\n"
           "  --vmc-mirror        the VMC avatar mirrors the performer (default: it moves as\n"
           "                      they do; left is left)\n"
           "  --filter SPEC       filter chain for clients and VMC (default: live; none: raw;\n"
@@ -202,6 +204,8 @@ int cmd_serve(int argc, char **argv)
             opt.allow_remote = 1;
         } else if (strcmp(a, "--vmc-mirror") == 0) {
             opt.vmc_mirror = 1;
+        } else if (strcmp(a, "--no-foot-lock") == 0) {
+            opt.vmc_no_foot_lock = 1;
         } else if (strcmp(a, "--exit-at-end") == 0) {
             opt.stop_at_end = 1;
         } else if (strcmp(a, "--no-keys") == 0) {

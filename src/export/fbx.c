@@ -558,13 +558,14 @@ static int fbx_w_finish(void *impl)
     const char *rig =
         fw->take.meta.joint_set == RF_JOINTS_KINECT2 ? (opt->rig ? opt->rig : "mecanim") : NULL;
     for (size_t k = from; err == 0 && k < to; k++) {
-        rf_motion m;
-        if ((err = rf_solve_body(&m, &fw->take, ids[k], rig, &so)) < 0) {
+        rf_export_body eb; /* grounded: FBX is +Y up, facing +Z */
+        if ((err = rf_export_solve(&eb, &fw->take, ids[k], rig, &so, opt, rf_vec3_make(0, 0, 1))) <
+            0) {
             err = fbx_fail_at(err, w->path);
             break;
         }
-        err = fbx_body(&s, &m, k, &grid, k == from ? &face : NULL, opt->no_mesh);
-        rf_motion_dispose(&m);
+        err = fbx_body(&s, &eb.motion, k, &grid, k == from ? &face : NULL, opt->no_mesh);
+        rf_export_body_dispose(&eb);
     }
     if (err == 0 && n == 0)
         err = rf__fbx_mesh_face(&s, &face, rf_vec3_make(0, 0, 0), 0.115f, NULL, -1, NULL, &grid,

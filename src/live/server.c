@@ -451,6 +451,7 @@ int rf_server_create(rf_server **out, const char *source_spec, const rf_server_o
     if (s->vmc) {
         rf_vmc_out_set_mirror(s->vmc, s->opt.vmc_mirror);
         rf_vmc_out_set_face(s->vmc, (rf_vmc_face)s->opt.vmc_face);
+        rf_vmc_out_set_foot_lock(s->vmc, !s->opt.vmc_no_foot_lock);
     }
     int64_t now = rf_protocol_mono_ns();
     if (open_source(s, now) < 0 && s->opt.require_source) {

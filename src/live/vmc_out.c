@@ -12,6 +12,7 @@
 
 #include "reflecta/error.h"
 #include "reflecta/face.h"
+#include "reflecta/footlock.h"
 #include "reflecta/kinect.h"
 #include "reflecta/skeleton.h"
 #include "reflecta/solve_live.h"
@@ -153,8 +154,10 @@ struct rf_vmc_out {
     size_t nmsgs;
     char target[300];
     int mirror;
-    rf_solve_live *solver; /* made at the first Kinect frame */
-    int solver_failed;     /* reported once */
+    rf_solve_live *solver;  /* made at the first Kinect frame */
+    rf_footlock_live *feet; /* the feet held during floor contacts (footlock.h) */
+    int no_foot_lock;
+    int solver_failed; /* reported once */
     int have_ref;
     uint64_t ref_body; /* the body the reference below belongs to */
     rf_vec3 ref;       /* hips at the first sample, export frame */
@@ -194,6 +197,13 @@ void rf_vmc_out_set_mirror(rf_vmc_out *v, int mirror)
     v->mirror = mirror != 0;
     rf_solve_live_free(v->solver);
     v->solver = NULL;
+    rf_footlock_live_free(v->feet);
+    v->feet = NULL;
+}
+
+void rf_vmc_out_set_foot_lock(rf_vmc_out *v, int on)
+{
+    v->no_foot_lock = !on;
 }
 
 /* Queues message m for the frame's bundles. */
@@ -249,6 +259,8 @@ static int add_bones(rf_vmc_out *v, const rf_frame *frame, const rf_take_meta *m
         return rc;
     const rf_rig *rig = rf_solve_live_rig(v->solver);
     const rf_vec3 *rest = rf_solve_live_rest(v->solver);
+    if (!v->no_foot_lock && (v->feet || rf_footlock_live_create(&v->feet, v->mirror) == 0))
+        rf_footlock_live_apply(v->feet, rig, frame, meta, rf_solve_live_body(v->solver), &pose);
     rf_vec3 hips = rf_vec3_add(pose.root, rig->bones[0].offset);
     if (!v->have_ref || rf_solve_live_body(v->solver) != v->ref_body) {
         v->ref_body = rf_solve_live_body(v->solver);
@@ -481,6 +493,7 @@ void rf_vmc_out_free(rf_vmc_out *v)
     rf_solve_live_free(v->solver);
     rf_face_mapper_free(v->to_vrm.mapper);
     rf_face_mapper_free(v->to_arkit.mapper);
+    rf_footlock_live_free(v->feet);
     lo_address_free(v->addr);
     free(v);
 }

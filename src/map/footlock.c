@@ -9,6 +9,8 @@
 #include <string.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
+#include "reflecta/ground.h"
 #include "reflecta/kinect.h"
 #include "reflecta/skeleton.h"
 
@@ -131,11 +133,9 @@ static float smoothstep(float x)
 }
 
 /* Two-bone IK of leg l of sample i towards s->target, s->target_rot. */
-static void ik_leg(rf_motion *m, size_t i, const leg *l, const leg_sample *s, const rf_vec3 *wp,
-                   const rf_quat *wr, rf_vec3 up)
+static void ik_leg(const rf_rig *rig, rf_quat *local, const leg *l, const leg_sample *s,
+                   const rf_vec3 *wp, const rf_quat *wr, rf_vec3 up)
 {
-    const rf_rig *rig = &m->rig;
-    rf_quat *local = m->local + i * rig->count;
     rf_vec3 H = wp[l->up], K = wp[l->low], A = wp[l->foot];
     rf_quat Wp = wr[rig->bones[l->up].parent], Wu = wr[l->up], Wl = wr[l->low];
     float a = l->a, b = l->b;
@@ -462,7 +462,7 @@ int rf_footlock_apply(rf_motion *m, const uint8_t *contact, int mirror, const fl
                 continue;
             if (changed)
                 fk_sample(m, i, pose, wp, wr);
-            ik_leg(m, i, l, &ls, wp, wr, fc.n);
+            ik_leg(&m->rig, m->local + i * m->rig.count, l, &ls, wp, wr, fc.n);
             changed = 1;
         }
     }
@@ -475,4 +475,133 @@ out:
     if (stats && err == 0)
         *stats = st;
     return err;
+}
+
+/* ---- live: one pose at a time ---- */
+
+#define LIVE_FLOOR_US 3000000 /* the floor from the first 3 s, then held */
+#define LIVE_RELEASE  4       /* frames a lock takes to let go */
+
+struct rf_footlock_live {
+    int mirror;
+    rf_floor_fit *fit;
+    int have_floor;
+    int64_t t0;
+    int started;
+    float plane[4]; /* capture space */
+    float floor[4]; /* the rig's frame */
+    rf_contact_detector *cd;
+    rf_frame copy;
+    struct {
+        int locked, release;
+        rf_vec3 target;
+        rf_quat rot;
+    } leg[2];
+};
+
+int rf_footlock_live_create(rf_footlock_live **out, int mirror)
+{
+    rf_footlock_live *fl = calloc(1, sizeof *fl);
+    if (!fl || rf_floor_fit_create(&fl->fit) < 0 || rf_frame_init(&fl->copy, RF_KJ_COUNT) < 0) {
+        if (fl)
+            rf_floor_fit_free(fl->fit);
+        free(fl);
+        return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory for the foot lock");
+    }
+    fl->mirror = mirror;
+    *out = fl;
+    return 0;
+}
+
+void rf_footlock_live_free(rf_footlock_live *fl)
+{
+    if (!fl)
+        return;
+    rf_floor_fit_free(fl->fit);
+    rf_contact_detector_free(fl->cd);
+    rf_frame_dispose(&fl->copy);
+    free(fl);
+}
+
+int rf_footlock_live_floor(const rf_footlock_live *fl, float plane[4])
+{
+    if (fl->have_floor)
+        memcpy(plane, fl->plane, sizeof fl->plane);
+    return fl->have_floor;
+}
+
+int rf_footlock_live_apply(rf_footlock_live *fl, const rf_rig *rig, const rf_frame *frame,
+                           const rf_take_meta *meta, uint64_t body_id, rf_pose *pose)
+{
+    if (meta->joint_set != RF_JOINTS_KINECT2 || !(frame->flags & RF_FRAME_BODY) ||
+        frame->joint_count_ != RF_KJ_COUNT)
+        return 0;
+    /* The floor: the source's, else the first seconds' feet, then held. */
+    if (!fl->have_floor) {
+        if (!fl->started) {
+            fl->started = 1;
+            fl->t0 = frame->t_us;
+        }
+        if (meta->has_floor) {
+            memcpy(fl->plane, meta->floor, sizeof fl->plane);
+            fl->have_floor = 1;
+        } else {
+            if (rf_floor_fit_add(fl->fit, frame, meta) < 0)
+                return RF_ENOMEM;
+            if (frame->t_us - fl->t0 >= LIVE_FLOOR_US &&
+                rf_floor_fit_solve(fl->fit, fl->plane) == 0)
+                fl->have_floor = 1;
+        }
+        if (!fl->have_floor)
+            return 0;
+        rf_ground_plane_to_export(fl->floor, fl->plane, fl->mirror);
+        if (rf_contact_detector_create(&fl->cd, fl->plane, NULL) < 0)
+            return RF_ENOMEM;
+    }
+    rf_frame_copy(&fl->copy, frame);
+    rf_contact_detector_update(fl->cd, &fl->copy);
+    uint8_t contact = 0;
+    for (uint32_t b = 0; b < fl->copy.body_count; b++)
+        if (fl->copy.bodies[b].id == body_id)
+            contact = fl->copy.bodies[b].contact;
+    floor_ctx fc = {fl->floor, rf_vec3_make(fl->floor[0], fl->floor[1], fl->floor[2])};
+    rf_vec3 wp[RF_MAX_JOINTS];
+    rf_quat wr[RF_MAX_JOINTS];
+    int applied = 0;
+    for (int k = 0; k < 2; k++) {
+        leg l = leg_of(rig, k);
+        if (l.up < 0)
+            continue;
+        int perf = fl->mirror ? 1 - k : k;
+        int on = (contact & (perf == RF_LEFT ? RF_CONTACT_LEFT : RF_CONTACT_RIGHT)) != 0;
+        rf_rig_fk(rig, pose, wp, wr);
+        leg_sample ls;
+        ls.ankle = wp[l.foot];
+        ls.foot_rot = wr[l.foot];
+        if (on && !fl->leg[k].locked) {
+            fl->leg[k].locked = 1;
+            fl->leg[k].target = ls.ankle;
+            fl->leg[k].rot = ls.foot_rot;
+        } else if (!on && fl->leg[k].locked) {
+            fl->leg[k].locked = 0;
+            fl->leg[k].release = LIVE_RELEASE;
+        }
+        float w = fl->leg[k].locked ? 1.0f
+                  : fl->leg[k].release > 0
+                      ? smoothstep((float)fl->leg[k].release-- / (float)(LIVE_RELEASE + 1))
+                      : 0.0f;
+        ls.target = rf_vec3_lerp(ls.ankle, fl->leg[k].target, w);
+        ls.target_rot = rf_quat_slerp(ls.foot_rot, fl->leg[k].rot, w);
+        float low = foot_low(&fc, rig, &l, ls.target, ls.target_rot);
+        if (low < 0) { /* never below the floor, the lock included */
+            ls.target = rf_vec3_add(ls.target, rf_vec3_scale(fc.n, -low));
+            if (fl->leg[k].locked)
+                fl->leg[k].target = ls.target;
+        }
+        if (w <= 0 && low >= 0)
+            continue;
+        ik_leg(rig, pose->local, &l, &ls, wp, wr, fc.n);
+        applied = 1;
+    }
+    return applied;
 }

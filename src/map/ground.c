@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 #include "reflecta/kinect.h"
 
 #define FIT_MIN_FEET   5

@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "reflecta/error.h"
+#include "reflecta/sys/error.h"
 #include "reflecta/ground.h"
 #include "reflecta/kinect.h"
 
