@@ -125,6 +125,21 @@ static void check_capture(const char *path, const char *name)
     /* The same contacts for both: those detected into the take. */
     rf_footlock_contacts(before.contact, &before.motion, &take);
     ground_figures b = measure(&before), a = measure(&after);
+    /* The lock moves the legs, not far: every bone of every sample within
+     * 12 cm of the unlocked solve (a leg turned over is metres off). */
+    double far = 0;
+    for (size_t i = 0; i < after.motion.count; i++) {
+        rf_pose pa, pb;
+        rf_vec3 wa[RF_MAX_JOINTS], wb[RF_MAX_JOINTS];
+        rf_motion_pose(&after.motion, i, &pa);
+        rf_motion_pose(&before.motion, i, &pb);
+        rf_rig_fk(&after.motion.rig, &pa, wa, NULL);
+        rf_rig_fk(&before.motion.rig, &pb, wb, NULL);
+        for (size_t k = 0; k < after.motion.rig.count; k++)
+            far = fmax(far, rf_vec3_distance(wa[k], wb[k]));
+    }
+    printf("  %-26s the lock moves a bone at most %.1f cm\n", name, 100 * far);
+    CHECK(far < 0.12);
     rf_pose pose;
     rf_vec3 wp[RF_MAX_JOINTS];
     rf_motion_pose(&after.motion, 0, &pose);

@@ -132,6 +132,15 @@ static float smoothstep(float x)
     return x * x * (3 - 2 * x);
 }
 
+/* The smallest t >= 0 with |D + up t| = r, from dn = D . up and
+ * disc = dn^2 - |D|^2 + r^2 >= 0: how far to raise a point straight up
+ * to bring it to distance r. */
+static float lift_root(float dn, float disc)
+{
+    float r = sqrtf(disc), t1 = -dn - r, t2 = -dn + r;
+    return t1 >= 0 ? t1 : t2 > 0 ? t2 : 0.0f;
+}
+
 /* Two-bone IK of leg l of sample i towards s->target, s->target_rot. */
 static void ik_leg(const rf_rig *rig, rf_quat *local, const leg *l, const leg_sample *s,
                    const rf_vec3 *wp, const rf_quat *wr, rf_vec3 up)
@@ -145,7 +154,7 @@ static void ik_leg(const rf_rig *rig, rf_quat *local, const leg *l, const leg_sa
     float reach = REACH * (a + b), dn = rf_vec3_dot(D, up);
     float disc = dn * dn - rf_vec3_dot(D, D) + reach * reach;
     if (rf_vec3_length(D) > reach && disc >= 0)
-        goal = rf_vec3_add(goal, rf_vec3_scale(up, -dn + sqrtf(disc)));
+        goal = rf_vec3_add(goal, rf_vec3_scale(up, lift_root(dn, disc)));
     rf_vec3 ht = rf_vec3_sub(goal, H);
     float c = rf_vec3_length(ht);
     if (!(c > 1e-6f) || a < 1e-6f || b < 1e-6f)
@@ -190,7 +199,7 @@ static void ik_leg(const rf_rig *rig, rf_quat *local, const leg *l, const leg_sa
         rf_vec3 toe = rf_vec3_add(s->target, off), Dt = rf_vec3_sub(toe, T);
         float tn = rf_vec3_dot(Dt, up), td = tn * tn - rf_vec3_dot(Dt, Dt) + len * len;
         if (td >= 0)
-            toe = rf_vec3_add(toe, rf_vec3_scale(up, -tn + sqrtf(td)));
+            toe = rf_vec3_add(toe, rf_vec3_scale(up, lift_root(tn, td)));
         rf_vec3 to = rf_vec3_sub(toe, T);
         if (rf_vec3_length(to) > 1e-4f && len > 1e-4f)
             foot = rf_quat_normalize(rf_quat_mul(rf_quat_from_to(off, to), foot));
