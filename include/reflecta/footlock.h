@@ -61,13 +61,14 @@ RF_EXTERN void rf_footlock_contacts(uint8_t *out, const rf_motion *m, const rf_t
 
 /*
  * Applies the lock to m in place. contact: m->count RF_CONTACT_* values of
- * the performer's feet; mirror: the solve's (the rig's left leg is then the
- * performer's right); plane: the floor in m's frame (n . p + d = 0, n the
- * unit up). opt and stats may be NULL. Returns 0, RF_ENOMEM.
+ * the performer's feet; a contact whose solved ankle slides more than 3 cm
+ * (the capture's foot moves) is followed rather than held, and its bits are
+ * cleared here, so contact afterwards says where the feet are held; mirror: the solve's (the rig's
+ * left leg is then the performer's right); plane: the floor in m's frame (n . p + d = 0, n the unit
+ * up). opt and stats may be NULL. Returns 0, RF_ENOMEM.
  */
-RF_EXTERN int rf_footlock_apply(rf_motion *m, const uint8_t *contact, int mirror,
-                                const float plane[4], const rf_footlock_options *opt,
-                                rf_footlock_stats *stats);
+RF_EXTERN int rf_footlock_apply(rf_motion *m, uint8_t *contact, int mirror, const float plane[4],
+                                const rf_footlock_options *opt, rf_footlock_stats *stats);
 
 /*
  * Live (VMC out, the viewer): the same lock one solved pose at a time. The

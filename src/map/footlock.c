@@ -14,6 +14,7 @@
 #include "reflecta/kinect.h"
 #include "reflecta/skeleton.h"
 
+#define DRIFT 0.03f   /* metres: a contact whose foot strays further is not held */
 #define REACH 0.9995f /* of the leg's length: the knee never quite straight */
 
 void rf_footlock_options_init(rf_footlock_options *opt)
@@ -216,7 +217,7 @@ static float foot_low(const floor_ctx *fc, const rf_rig *rig, const leg *l, rf_v
 }
 
 /* Locks of the contact runs of one leg: fills w, target, target_rot. */
-static int leg_locks(const rf_motion *m, const leg *l, const uint8_t *contact, uint8_t bit,
+static int leg_locks(const rf_motion *m, const leg *l, uint8_t *contact, uint8_t bit,
                      const floor_ctx *fc, int release, float clearance, float max_off,
                      leg_sample *s)
 {
@@ -247,6 +248,18 @@ static int leg_locks(const rf_motion *m, const leg *l, const uint8_t *contact, u
                 tmp[i] = c == 0 ? q.x : c == 1 ? q.y : q.z;
             }
             med[c] = percentile(tmp, k, 0.5f);
+        }
+        /* A foot that slides in the capture (its solved ankle strays from the
+         * median by more than DRIFT for a tenth of the contact) is followed,
+         * not held: only kept out of the floor. */
+        rf_vec3 mq = on_floor(fc, rf_vec3_make(med[0], med[1], med[2]));
+        for (size_t i = 0; i < k; i++)
+            tmp[i] = rf_vec3_distance(on_floor(fc, s[a + i].ankle), mq);
+        if (percentile(tmp, k, 0.9f) > DRIFT) {
+            for (size_t i = a; i <= b; i++)
+                contact[i] &= (uint8_t)~bit;
+            a = b + 1;
+            continue;
         }
         /* The foot's turn: that of the sample whose toe points nearest the
          * median toe direction (means of rotations with a free twist can
@@ -352,7 +365,7 @@ static float root_shift(const floor_ctx *fc, rf_vec3 H, rf_vec3 T, float ext)
     return fabsf(d1) < fabsf(d2) ? d1 : d2;
 }
 
-int rf_footlock_apply(rf_motion *m, const uint8_t *contact, int mirror, const float plane[4],
+int rf_footlock_apply(rf_motion *m, uint8_t *contact, int mirror, const float plane[4],
                       const rf_footlock_options *opt, rf_footlock_stats *stats)
 {
     rf_footlock_options o;
