@@ -11,7 +11,7 @@ set -uo pipefail
 src=${RF_SRC:-$(cd "$(dirname "$0")/.." && pwd)}
 command -v Xvfb >/dev/null || { echo "skip: Xvfb is not installed (scripts/deps.sh --test)"; exit 77; }
 command -v xwd >/dev/null || { echo "skip: xwd is not installed (x11-apps)"; exit 77; }
-"$RF_BIN" serve --help 2>/dev/null | grep -q -- "--window" || { echo "skip: serve has no --window"; exit 77; }
+"$RF_BIN" serve --help 2>/dev/null | grep -- "--window" >/dev/null || { echo "skip: serve has no --window"; exit 77; }
 "$RF_BIN" view --help >/dev/null 2>&1 || { echo "skip: 'view' is not a reflecta verb"; exit 77; }
 . "$(dirname "$0")/live_lib.sh"
 d=$live_dir
@@ -180,6 +180,10 @@ def near(p, q):
 
 s = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
 s.connect(path)
+# A Hello first (CommandMessage: CommandType Hello, Hello { Version 2 }, no
+# role): the server takes no image from a client before its Hello.
+hello = bytes((0x08, 0x08, 0x72, 0x02, 0x08, 0x02))
+s.sendall(struct.pack("<I", len(hello)) + hello)
 ok = True
 # format, one pixel's bytes, what the window must show; the last image is
 # square, so it is letterboxed into the window (black bars left and right).
