@@ -91,8 +91,12 @@ fi
 total=$(sed -n 's/.* \([0-9]*\) messages dropped.*/\1/p' "$dir/main.log")
 [ "${total:-0}" = "$dropped" ] || { echo "FAIL: total dropped $total != $dropped"; fail=1; }
 
-# Latency: p99 of both healthy clients under 1 ms. The loop is measured, not
-# the machine: under outside load, up to two more 4 s runs are allowed.
+# Latency: p99 of both healthy clients under 1 ms (2 ms in the sanitizer
+# build, whose loop now runs at p50 ~0.4 ms; bench/live measures the
+# Release build). The loop is measured, not the machine: under outside
+# load, up to two more 4 s runs are allowed.
+limit=1000
+grep -qs '^RF_SANITIZE:BOOL=ON' "$(dirname "$RF_BIN")/CMakeCache.txt" && limit=2000
 best=""
 for attempt in 1 2 3; do
     if [ "$attempt" = 1 ]; then
@@ -107,12 +111,12 @@ for attempt in 1 2 3; do
         "p99 $p1 / $p2 us"
     worst=$(awk -v a="$p1" -v b="$p2" 'BEGIN { print (a > b ? a : b) }')
     best="$worst"
-    if awk -v w="$worst" 'BEGIN { exit !(w < 1000) }'; then
+    if awk -v w="$worst" -v l="$limit" 'BEGIN { exit !(w < l) }'; then
         break
     fi
 done
-if ! awk -v w="$best" 'BEGIN { exit !(w < 1000) }'; then
-    echo "FAIL: p99 latency $best us is not under 1 ms"
+if ! awk -v w="$best" -v l="$limit" 'BEGIN { exit !(w < l) }'; then
+    echo "FAIL: p99 latency $best us is not under $limit us"
     fail=1
 fi
 
