@@ -76,9 +76,9 @@ outputs=$(find "$work/out2" -name '*.fbx' | wc -l)
     if [ "$(echo "$ratio >= 1.7" | bc -l)" = 1 ]; then
         echo "Goal (--jobs 2 at least 1.7 x --jobs 1): met."
     else
-        echo "Goal (--jobs 2 at least 1.7 x --jobs 1): NOT met in this run. With the CPUs"
-        echo "busy with other sessions and autogroup on, the session's share does not grow"
-        echo "with its worker count; run again on an idle machine."
+        echo "Goal (--jobs 2 at least 1.7 x --jobs 1): NOT met in this run (load average"
+        echo "before the runs: $load; on a loaded machine with autogroup on, a second worker"
+        echo "gains little, so compare runs made on an idle machine)."
     fi
 } >"$results"
 cat "$results"
