@@ -93,6 +93,11 @@ typedef struct {
     rf_footlock_stats lock;
 } rf_export_body;
 
+/* The solve options a writer's options ask for: defaults, opt->mirror, and
+ * opt->calibration loaded into cal (which must outlive so). Returns 0 or
+ * rf_calibration_load's error. */
+RF_EXTERN int rf_export_solve_options(rf_solve_options *so, rf_calibration *cal,
+                                      const rf_write_options *opt);
 /*
  * Solves body id of take onto rig (rf_solve_body) and grounds it: unless
  * opt->space_camera, the motion moves into the standard space (ground.h)

@@ -708,13 +708,8 @@ static int anim_w_finish(void *impl)
     su.face_path = opt->face_path ? opt->face_path : "Body";
     su.avatar_root = opt->avatar_root ? opt->avatar_root : "AvatarFemale";
     su.has_paths = opt->paths_file != NULL;
-    rf_solve_options_init(&so);
-    so.mirror = opt->mirror;
-    if (opt->calibration) {
-        if ((err = rf_calibration_load(&cal, opt->calibration)) < 0)
-            return err;
-        so.calibration = &cal;
-    }
+    if ((err = rf_export_solve_options(&so, &cal, opt)) < 0)
+        return err;
     double fps = opt->fps > 0 ? (double)opt->fps : su.style2015 ? 25.0 : 0.0;
     if ((err = rf_export_grid_make(&g, &aw->take, fps, w->path)) < 0)
         return err;

@@ -282,13 +282,8 @@ static int bvh_w_finish(void *impl)
     uint64_t ids[64];
     char path[4200];
     int err;
-    rf_solve_options_init(&so);
-    so.mirror = opt->mirror;
-    if (opt->calibration) {
-        if ((err = rf_calibration_load(&cal, opt->calibration)) < 0)
-            return err;
-        so.calibration = &cal;
-    }
+    if ((err = rf_export_solve_options(&so, &cal, opt)) < 0)
+        return err;
     if ((err = bvh_make_grid(&g, &bw->take, opt, w->path)) < 0)
         return err;
     size_t n = rf_take_body_ids(&bw->take, ids, 64);

@@ -236,6 +236,19 @@ int rf_export_check_options(const rf_write_options *opt, const rf_take_meta *met
 
 /* ---- a body solved for export ---- */
 
+int rf_export_solve_options(rf_solve_options *so, rf_calibration *cal, const rf_write_options *opt)
+{
+    rf_solve_options_init(so);
+    so->mirror = opt->mirror;
+    if (opt->calibration) {
+        int err = rf_calibration_load(cal, opt->calibration);
+        if (err < 0)
+            return err;
+        so->calibration = cal;
+    }
+    return 0;
+}
+
 int rf_export_solve(rf_export_body *out, rf_take *take, uint64_t id, const char *rig,
                     const rf_solve_options *so, const rf_write_options *opt, rf_vec3 forward)
 {

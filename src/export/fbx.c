@@ -507,13 +507,8 @@ static int fbx_w_finish(void *impl)
     int64_t *kt = NULL;
     size_t at[FBX_T_COUNT + 1];
     int err;
-    rf_solve_options_init(&so);
-    so.mirror = opt->mirror;
-    if (opt->calibration) {
-        if ((err = rf_calibration_load(&cal, opt->calibration)) < 0)
-            return err;
-        so.calibration = &cal;
-    }
+    if ((err = rf_export_solve_options(&so, &cal, opt)) < 0)
+        return err;
     if ((err = rf_export_grid_make(&grid, &fw->take, opt->fps, w->path)) < 0)
         return err;
     if ((err = rf_export_face_init(&face, &fw->take, opt->face_map, "arkit")) < 0)

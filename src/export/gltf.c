@@ -579,13 +579,8 @@ static int gltf_w_finish(void *impl)
     rf_keys_options_init(&ko);
     if (opt->keys && (err = rf_keys_options_parse(&ko, opt->keys)) < 0)
         return err;
-    rf_solve_options_init(&so);
-    so.mirror = opt->mirror;
-    if (opt->calibration) {
-        if ((err = rf_calibration_load(&cal, opt->calibration)) < 0)
-            return err;
-        so.calibration = &cal;
-    }
+    if ((err = rf_export_solve_options(&so, &cal, opt)) < 0)
+        return err;
     if ((err = rf_export_grid_make(&grid, &gw->take, opt->fps, w->path)) < 0)
         return err;
     if ((err = rf_export_face_init(&face, &gw->take, opt->face_map, "arkit")) < 0)
