@@ -278,15 +278,17 @@ static void group(const char *kind, const char *name, const char *name2, const d
 
 static void usage(FILE *fp)
 {
-    fprintf(fp, "usage: solve_score EXPORT.bvh REFERENCE [--body N] [--all-states]\n\n"
-                "Our FK of a `--rig kinect` BVH against the reference take's joints after one\n"
-                "similarity alignment. REFERENCE: any take (a capture: its Tracked joints; a\n"
-                "solve_truth truth: every joint). --body N: the N-th body of the reference in\n"
-                "order of first appearance (default 0). --all-states: Inferred joints count too.\n"
-                "--take TAKE: also the error split by the joint's state in TAKE (the noisy take\n"
-                "of a truth: tracked, inferred, lost), as \"state NAME mean p95 samples\" lines.\n"
-                "--frames: also \"frame F mean max\" lines, the error per BVH frame.\n"
-                "Prints key=value lines (cm, cm/s, mm); see bench/solve/README.md.\n");
+    fprintf(fp,
+            "usage: solve_score EXPORT.bvh REFERENCE [--body N] [--all-states]\n\n"
+            "Our FK of a `--rig kinect` BVH against the reference take's joints after one\n"
+            "similarity alignment. REFERENCE: any take (a capture: its Tracked joints; a\n"
+            "solve_truth truth: every joint). --body N: the N-th body of the reference in\n"
+            "order of first appearance (default 0). --all-states: Inferred joints count too.\n"
+            "--take TAKE: also the error split by the joint's state in TAKE (the noisy take\n"
+            "of a truth: tracked, inferred, lost), as \"state NAME mean p95 samples\" lines,\n"
+            "and \"ray STATE along across\": the mean error along the sensor's ray and across it.\n"
+            "--frames: also \"frame F mean max\" lines, the error per BVH frame.\n"
+            "Prints key=value lines (cm, cm/s, mm); see bench/solve/README.md.\n");
 }
 
 int main(int argc, char **argv)
@@ -426,6 +428,28 @@ int main(int argc, char **argv)
     static const char *const state_name[3] = {"tracked", "inferred", "lost"};
     for (int st = 0; have_noisy && st < 3; st++)
         group("state", state_name[st], NULL, err, n, tmp, NULL, -1, state_of, st);
+    /* With --take: the error split along the sensor's ray through the
+     * reference joint (depth) and across it, by state. */
+    for (int st = 0; have_noisy && st < 3; st++) {
+        double al = 0, ac = 0;
+        size_t m = 0;
+        for (size_t i = 0; i < n; i++) {
+            if (state_of[i] != st)
+                continue;
+            rf_vec3 e = rf_vec3_sub(apply(r, t, s, src[i]), dst[i]);
+            double l = rf_vec3_length(dst[i]);
+            if (!(l > 1e-6))
+                continue;
+            double along = rf_vec3_dot(e, dst[i]) / l;
+            double len = rf_vec3_length(e);
+            al += fabs(along);
+            ac += sqrt(fmax(len * len - along * along, 0.0));
+            m++;
+        }
+        if (m)
+            printf("ray %s %.3f %.3f\n", state_name[st], 100 * al / (double)m,
+                   100 * ac / (double)m);
+    }
     for (int k = 0; have_noisy && frames && k < NJ; k++)
         for (int st = 0; st < 3; st++)
             group("jstate", rf_kinect_joint_name(k), state_name[st], err, n, tmp, joint_of, k,
