@@ -205,6 +205,10 @@ static void test_chain_syntax(void)
                            "valid: alpha, predict, on, inferred"));
     CHECK(parse_fails_with("desp:alpha=1", "alpha=1 is out of range", NULL));
     CHECK(parse_fails_with("desp:alpha=abc", "'abc' is not a number", NULL));
+    /* Values that round onto an open end as 32-bit floats (fuzz_filter found
+     * 1e-300: accepted, then its canonical form "q=0" was refused). */
+    CHECK(parse_fails_with("kalman:q=1e-300", "q=1e-300 is out of range", "32-bit float"));
+    CHECK(parse_fails_with("desp:alpha=0.999999999", "out of range", "32-bit float"));
     CHECK(parse_fails_with("average:0", "size=0 is out of range", "1..32"));
     CHECK(parse_fails_with("average:8,9", "only the first value", NULL));
     CHECK(parse_fails_with("average:2.5", "out of range", NULL));

@@ -468,6 +468,12 @@ static int set_param(filter_stage *s, const kind_def *kd, const rf_filter_info *
     if (d < b->lo || d > b->hi || (b->lo_open && d <= b->lo) || (b->hi_open && d >= b->hi) ||
         (b->type == PT_UINT && d != floor(d)))
         return parse_fail(spec, v.col, "%s=%s is out of range (%s)", pname, val, range);
+    /* The value is stored as a float: one that rounds onto an open end (1e-300
+     * to 0) would be accepted here and refused when its canonical form is read. */
+    double fd = (double)(float)d;
+    if (b->type != PT_UINT && ((b->lo_open && fd <= b->lo) || (b->hi_open && fd >= b->hi)))
+        return parse_fail(spec, v.col, "%s=%s is out of range (%s, as a 32-bit float)", pname, val,
+                          range);
     if (b->type == PT_UINT)
         *(unsigned *)((char *)s + b->offset) = (unsigned)d;
     else
