@@ -6,11 +6,11 @@
 # `reflecta convert --rig kinect` exports them; solve_score compares our FK
 # of the BVH with the truth after one similarity alignment. Checks:
 #   - the default export's true error: at most 1.5 cm mean at 45 degrees
-#     (the target is 2.0; main reaches 1.48, 1.17 without the foot
-#     lock); at 90 degrees at most 2.6 cm (main reaches 2.36: 2.74 before
+#     (the target is 2.0; main reaches 1.20); at 90 degrees at most
+#     2.0 cm, the target (main reaches 1.89: 2.00 before the
+#     whole-take fit's later passes and the hidden-leg prior, 2.74 before
 #     the fit followed hidden limbs, 4.4 before it used inferred joints
-#     across the ray; the 2 cm is not met yet on this take, see
-#     RESULTS.md);
+#     across the ray);
 #   - the smoother lowers the true error against --filter none on both;
 #   - on Ges06 (fast arms; vendored in tests/data) and, with ../shared/data,
 #     Ges03, the default export adds at most 3 mm mean to --filter none
@@ -44,7 +44,7 @@ if ! "$TRUTH" motion "$TMP/motion.bvh"; then
 fi
 for view in 45 90; do
     bound=1.5
-    [ $view = 90 ] && bound=2.6
+    [ $view = 90 ] && bound=2.0
     t=$TMP/side$view
     if ! "$TRUTH" make "$TMP/motion.bvh" "$t.mocap" "$t.truth.mocap" --view $view \
         --noise "$DATA/Ges01_wavehand.csv" 2>"$t.log"; then

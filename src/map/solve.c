@@ -846,7 +846,65 @@ static int rig_builtin(rf_rig *rig, const char *name)
 /* The previous sample's fit is a candidate start up to this gap. */
 #define FIT_WARM_GAP_US 200000
 
-/* The direction-based poses of samples fit_from.. refined by the fit. */
+/* The second and later passes of the whole-take fit (FIT_PASSES in all):
+ * each sample is refit with its neighbours' mean from the pass before as
+ * the temporal reference (and the warm start where it fits), instead of
+ * the previous sample alone. The first pass runs forward in time, so a
+ * bone the joints leave open (a hidden leg's depth) followed the past
+ * only; this lets the next samples count as much. On the synthetic-truth
+ * takes (bench/solve) two passes lower the true error of every side view
+ * and two-performer take by 0.02 to 0.1 cm; the live solve has no future
+ * and keeps one. */
+#define FIT_PASSES 3
+
+/* The fit's targets and weights for sample j (FIT_W_*). */
+static void fit_targets(const rf_joint *j, rf_vec3 *target, float *weight, float *share)
+{
+    for (int k = 0; k < RF_KJ_COUNT; k++) {
+        target[k] = j[k].pos;
+        share[k] = j[k].state == RF_TRACK_INFERRED ? FIT_RAY_INFERRED : 1.0f;
+        weight[k] = j[k].state == RF_TRACK_TRACKED    ? FIT_W_TRACKED
+                    : j[k].state == RF_TRACK_INFERRED ? FIT_W_INFERRED
+                                                      : 0.0f;
+        if (j[k].flags & RF_JOINT_FILLED)
+            weight[k] *= FIT_W_FILLED;
+    }
+}
+
+/* The later passes over the whole take (FIT_PASSES). */
+static void fit_smooth(rf_motion *m, const rf__body_samples *s, const rf__fit_model *fm)
+{
+    size_t n = m->count, bc = m->rig.count;
+    if (n < 3)
+        return;
+    rf_quat *l1 = malloc(n * bc * sizeof *l1);
+    rf_vec3 *r1 = malloc(n * sizeof *r1);
+    for (int pass = 1; l1 && r1 && pass < FIT_PASSES; pass++) {
+        memcpy(l1, m->local, n * bc * sizeof *l1);
+        memcpy(r1, m->root, n * sizeof *r1);
+        for (size_t f = 1; f + 1 < n; f++) {
+            if (s->t[f] - s->t[f - 1] > FIT_WARM_GAP_US || s->t[f + 1] - s->t[f] > FIT_WARM_GAP_US)
+                continue;
+            rf_vec3 target[RF_KJ_COUNT];
+            float weight[RF_KJ_COUNT], share[RF_KJ_COUNT];
+            fit_targets(&s->j[f * s->jc], target, weight, share);
+            rf_pose pose, mid;
+            rf_motion_pose(m, f, &pose);
+            mid = pose;
+            mid.root = rf_vec3_lerp(r1[f - 1], r1[f + 1], 0.5f);
+            for (size_t b = 0; b < bc; b++)
+                mid.local[b] = rf_quat_slerp(l1[(f - 1) * bc + b], l1[(f + 1) * bc + b], 0.5f);
+            rf__fit_pose(fm, &pose, target, weight, share, FIT_ITERATIONS, &mid);
+            m->root[f] = pose.root;
+            memcpy(m->local + f * bc, pose.local, bc * sizeof *pose.local);
+        }
+    }
+    free(l1);
+    free(r1);
+}
+
+/* The direction-based poses of samples fit_from.. refined by the fit;
+ * the whole take (fit_from 0) in FIT_PASSES passes. */
 static void fit_samples(rf_motion *m, const rf__body_samples *s, size_t fit_from,
                         const rf_pose *prev)
 {
@@ -861,16 +919,7 @@ static void fit_samples(rf_motion *m, const rf__body_samples *s, size_t fit_from
     for (size_t f = fit_from; f < m->count; f++) {
         rf_vec3 target[RF_KJ_COUNT];
         float weight[RF_KJ_COUNT], share[RF_KJ_COUNT];
-        const rf_joint *j = &s->j[f * s->jc];
-        for (int k = 0; k < RF_KJ_COUNT; k++) {
-            target[k] = j[k].pos;
-            share[k] = j[k].state == RF_TRACK_INFERRED ? FIT_RAY_INFERRED : 1.0f;
-            weight[k] = j[k].state == RF_TRACK_TRACKED    ? FIT_W_TRACKED
-                        : j[k].state == RF_TRACK_INFERRED ? FIT_W_INFERRED
-                                                          : 0.0f;
-            if (j[k].flags & RF_JOINT_FILLED)
-                weight[k] *= FIT_W_FILLED;
-        }
+        fit_targets(&s->j[f * s->jc], target, weight, share);
         rf_pose pose;
         rf_motion_pose(m, f, &pose);
         int warm = have_last && f > 0 && s->t[f] - s->t[f - 1] <= FIT_WARM_GAP_US;
@@ -880,6 +929,8 @@ static void fit_samples(rf_motion *m, const rf__body_samples *s, size_t fit_from
         m->root[f] = pose.root;
         memcpy(m->local + f * bc, pose.local, bc * sizeof *pose.local);
     }
+    if (fit_from == 0)
+        fit_smooth(m, s, &fm);
 }
 
 int rf_solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const char *rig_name,

@@ -29,7 +29,8 @@
  * sensor's ray. Bones it posed on inferred joints are free. A bone whose
  * own joints are all inferred is pulled toward the previous sample's
  * rotation (FIT_TEMPORAL_M2): depth is what such joints leave open, and
- * the previous sample's answer is the coherent one. Iteratively
+ * the previous sample's answer is the coherent one; a hidden leg is also
+ * kept near the pelvis's sagittal plane (FIT_LEG_W). Iteratively
  * reweighted for the loss. A few iterations converge: the guess is close.
  */
 #include <math.h>
@@ -54,6 +55,14 @@
  * one (on the synthetic side views, bench/solve: 0.02 cm lower mean true
  * error, up to 0.07 on a 90-degree take; 3 costs there). */
 #define FIT_WARM_PREFER 1.5
+/* Anatomy where the sensor does not see a leg (its knee or ankle
+ * inferred, nothing tracked at the bone's end): a leg bends in the
+ * pelvis's sagittal plane (hips turn and spread little next to how far
+ * they flex). At a side view the far leg is hidden and the sensor's ray
+ * through its knee and ankle grazes the thigh and the shin, so their depth
+ * is what the joints leave open: the hidden end's offset across that plane
+ * counts with this weight (a tracked joint's is 1). */
+#define FIT_LEG_W 0.1
 /* A bone the direction solve held or interpolated (its joints lost)
  * stays held: a damping that no joint outweighs. */
 #define FIT_HOLD_M2 1e2
@@ -320,6 +329,25 @@ double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *targe
     }
     for (int q = 0; q < np; q++)
         unseen[q] = unseen[q] && !seen[q];
+    /* The leg prior (FIT_LEG_W): a thigh whose knee is hidden, a shin
+     * whose ankle is hidden; each the moving bone and the bone at its end. */
+    int leg_q[4], leg_end[4], nleg = 0;
+    for (int q = 0; ray_share && FIT_LEG_W > 0.0 && q < np; q++) {
+        int b = fm->pbone[q], k = rig->bones[b].joint;
+        if (!unseen[q] || held[q] || nleg >= 4 || rig->bones[b].parent < 0)
+            continue;
+        if (k != RF_KJ_HIP_LEFT && k != RF_KJ_HIP_RIGHT && k != RF_KJ_KNEE_LEFT &&
+            k != RF_KJ_KNEE_RIGHT)
+            continue;
+        int end = rf_rig_bone_for_joint(rig, k == RF_KJ_HIP_LEFT    ? RF_KJ_KNEE_LEFT
+                                             : k == RF_KJ_HIP_RIGHT ? RF_KJ_KNEE_RIGHT
+                                             : k == RF_KJ_KNEE_LEFT ? RF_KJ_ANKLE_LEFT
+                                                                    : RF_KJ_ANKLE_RIGHT);
+        if (end < 0)
+            continue;
+        leg_q[nleg] = q;
+        leg_end[nleg++] = end;
+    }
     for (int it = 0; it < iterations; it++) {
         fit_fk(fm, pose, pos, wrot);
         cost = 0.0;
@@ -431,6 +459,39 @@ double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *targe
             g[c + 2] -= lam_t * dv.z;
             for (int k = c; k < c + 3; k++)
                 h[k * S + k] += lam_t;
+        }
+        /* The leg in the pelvis's sagittal plane: the hidden end's offset
+         * from the bone's origin along the lateral axis of the frame above
+         * the leg (the thigh's parent), r = (end - origin) . l, moves with
+         * the bone and every moving bone between it and that frame: dr/dw
+         * = (end - origin) x l for each. */
+        for (int i = 0; i < nleg; i++) {
+            int q = leg_q[i], b = fm->pbone[q];
+            int k = rig->bones[b].joint;
+            int thigh = k == RF_KJ_HIP_LEFT || k == RF_KJ_HIP_RIGHT ? b : rig->bones[b].parent;
+            int pelvis = rig->bones[thigh].parent;
+            if (pelvis < 0)
+                continue;
+            rf_vec3 l = rf_quat_rotate(wrot[pelvis], rf_vec3_make(1, 0, 0));
+            rf_vec3 u = rf_vec3_sub(pos[leg_end[i]], pos[b]);
+            double r = (double)rf_vec3_dot(u, l);
+            rf_vec3 jv = rf_vec3_cross(u, l);
+            double j3[3] = {jv.x, jv.y, jv.z};
+            int rows[2], nr = 0;
+            for (int a = b; nr < 2; a = rig->bones[a].parent) {
+                if (fm->pidx[a] >= 0)
+                    rows[nr++] = 3 * (np - 1 - fm->pidx[a]);
+                if (a == thigh)
+                    break;
+            }
+            for (int x = 0; x < nr; x++) {
+                for (int c = 0; c < 3; c++)
+                    g[rows[x] + c] += FIT_LEG_W * r * j3[c];
+                for (int y = 0; y < nr; y++)
+                    for (int c = 0; c < 3; c++)
+                        for (int e = 0; e < 3; e++)
+                            h[(rows[x] + c) * S + rows[y] + e] += FIT_LEG_W * j3[c] * j3[e];
+            }
         }
         for (int c = T; c < T + 3; c++)
             h[c * S + c] += 1e-9;
