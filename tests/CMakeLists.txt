@@ -61,9 +61,9 @@ if(RF_WITH_LIVE)
   set_target_properties(live_tool PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 endif()
 # The live latency checks measure the loop, not a loaded machine: run them alone
-# (it_blender_live times Blender's timer).
+# (it_blender_live times Blender's timer, it_web_rate the images a browser sends back).
 # Not under ThreadSanitizer: make tsan shows those verdicts without enforcing them.
-foreach(t it_live_serve it_voice_serve it_blender_live)
+foreach(t it_live_serve it_voice_serve it_blender_live it_web_rate)
   if(TEST ${t} AND NOT RF_TSAN)
     set_tests_properties(${t} PROPERTIES RUN_SERIAL TRUE)
   endif()

@@ -129,6 +129,7 @@ async function runPage(context) {
         out.lastSeq = s.lastSeq;
         out.frames = s.frames;
         out.images = s.images;
+        if (r.prof) out.prof = r.prof;
         const now = performance.now();
         const enough = (until && s.frames >= until && now - (out.doneAt || (out.doneAt = now)) > 300) ||
           (quiet && out.visemes.length && (now - started) / 1e3 - out.visemes[out.visemes.length - 1].t > quiet) ||

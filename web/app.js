@@ -9,15 +9,23 @@ import { Figure, makeMannequin, loadAvatar } from './avatar.js';
 import { Overlay } from './overlay.js';
 import { rememberAvatar, recallAvatar, forgetAvatar } from './store.js';
 import { CameraRig } from './camera.js';
+import { Readback, flipContext, flipCamera } from './readback.js';
 
 const config = await (await fetch('/config.json')).json();
 const W = config.images.width;
 const H = config.images.height;
 const token = new URLSearchParams(location.hash.slice(1)).get('token') || '';
+// ?readback=sync: the old way of reading the canvas back (bench/web compares).
+const readMode = new URLSearchParams(location.search).get('readback') === 'sync' ? 'sync' : 'async';
 
 // ---- the scene ----
+// Async readback draws upside down (readback.js); the page shows it flipped back.
 const canvas = document.getElementById('view');
-const renderer = new THREE.WebGLRenderer({ canvas, antialias: false, alpha: false });
+const glAttributes = { alpha: false, depth: true, stencil: false, antialias: false,
+  premultipliedAlpha: true, preserveDrawingBuffer: false, powerPreference: 'default' };
+const context = readMode === 'async' ? flipContext(canvas, glAttributes) : canvas.getContext('webgl2', glAttributes);
+if (readMode === 'async') canvas.classList.add('flipped');
+const renderer = new THREE.WebGLRenderer({ canvas, context, antialias: false, alpha: false });
 renderer.setPixelRatio(1);
 renderer.setSize(W, H, false);
 renderer.outputColorSpace = THREE.SRGBColorSpace;
@@ -32,6 +40,7 @@ const floor = new THREE.Mesh(new THREE.CircleGeometry(1.5, 48),
 floor.rotation.x = -Math.PI / 2;
 scene.add(floor);
 const camera = new THREE.PerspectiveCamera(40, W / H, 0.05, 50);
+if (readMode === 'async') flipCamera(camera);
 const cameraRig = new CameraRig(camera);
 
 // ---- the stream ----
@@ -43,9 +52,10 @@ let avatar = null;
 const state = {
   frames: 0, lastSeq: -1, gaps: 0, frameTimeUs: 0, shownTimeUs: 0, sendMonoNs: 0, joints: null,
   images: 0, recording: false, recordText: '', source: '', fpsIn: 0, fpsOut: 0, lagMs: 0,
-  pending: null, weights: null,
+  pending: null, weights: null, playback: null,
 };
 let bestOffset = Infinity; // receive time minus SendMonoNs, its least value
+let solverFps = 30; // the stream's nominal rate (its Hello)
 
 function show(av) {
   if (avatar) scene.remove(avatar.scene);
@@ -62,6 +72,7 @@ function onMessage(m) {
     faceChannels = m.Hello.FaceChannels || [];
     if (figure) figure.face.setChannels(faceChannels);
     state.source = m.Hello.Source || '';
+    solverFps = m.Hello.NominalFps || 30;
     overlay.update(state);
     return;
   }
@@ -72,6 +83,16 @@ function onMessage(m) {
     state.recordText = ['recording', 'stopped', 'mark', 'failed'][kind] + (r.Path ? ` ${r.Path}` : '') +
       (r.Text ? `: ${r.Text}` : '');
     overlay.update(state);
+    return;
+  }
+  if (type === CT.Playback && m.Playback) {
+    const p = m.Playback;
+    // The take's time of a frame: its TimeUs less the offset (a seek or a
+    // loop moves the take's time; the stream's only goes forward).
+    state.playback = { paused: !!p.Paused, t: Number(p.TimeUs || 0), start: Number(p.StartUs || 0),
+      duration: Number(p.DurationUs || 0), period: 1e6 / (solverFps || 30),
+      offset: Number(p.StreamUs || 0) - Number(p.TimeUs || 0) };
+    overlay.setPlayback(state.playback);
     return;
   }
   if (type === CT.Viseme) {
@@ -88,6 +109,7 @@ function onMessage(m) {
   state.lastSeq = seq;
   state.frames++;
   state.frameTimeUs = Number(m.TimeUs || 0);
+  if (state.playback) overlay.position(state.frameTimeUs);
   const send = Number(m.SendMonoNs || 0) / 1e6;
   const off = performance.now() - send;
   bestOffset = Math.min(bestOffset, off);
@@ -111,6 +133,7 @@ conn.addEventListener('state', (e) => overlay.setConnection(e.detail));
 // ---- the overlay and the avatar choice ----
 const overlay = new Overlay({
   control: (what) => conn.control(what, what === 'mark' ? 'web' : ''),
+  seek: (tUs) => conn.control('seek', '', tUs),
   pick: async (file) => {
     const buf = await file.arrayBuffer();
     try {
@@ -147,25 +170,23 @@ show(await firstAvatar());
 
 // ---- render, and the images back ----
 const period = 1000 / config.images.fps;
-const pixels = new Uint8Array(W * H * 4);
 const record = conn.imageRecord(W, H);
+const readback = new Readback(renderer.getContext(), W, H, record, readMode);
 let lastRender = performance.now();
 let nextImage = 0;
 let outCount = 0;
 let fpsWindow = { t: performance.now(), frames: 0, images: 0 };
 
-const prof = { pose: 0, render: 0, read: 0, send: 0, n: 0 };
-function sendImage(gl) {
+// Where a frame's time goes (ms, summed; n images): pose and render (the
+// draw calls), read (readPixels, and fetching the pixels once ready), send
+// (the WebSocket's copy), wait (render to pixels fetched, async only).
+// fetch: getBufferSubData once the fence is done (async only); ticks drawn.
+const prof = { pose: 0, render: 0, read: 0, fetch: 0, send: 0, wait: 0, ticks: 0, n: 0, mode: readMode };
+function sendImage(timeUs) {
   const t0 = performance.now();
-  gl.readPixels(0, 0, W, H, gl.RGBA, gl.UNSIGNED_BYTE, pixels);
-  const t1 = performance.now();
-  const row = W * 4;
-  // GL's rows are bottom-up; the record's top-down.
-  for (let y = 0; y < H; y++) record.set(pixels.subarray((H - 1 - y) * row, (H - y) * row), 36 + y * row);
-  const ok = conn.sendImage(record, outCount, state.shownTimeUs);
-  if (window.reflecta.probe) window.reflecta.probe(record.subarray(36), W, H, state.shownTimeUs);
-  prof.read += t1 - t0;
-  prof.send += performance.now() - t1;
+  const ok = conn.sendImage(record, outCount, timeUs);
+  if (window.reflecta.probe) window.reflecta.probe(record.subarray(36), W, H, timeUs);
+  prof.send += performance.now() - t0;
   prof.n++;
   if (ok) {
     outCount++;
@@ -177,14 +198,28 @@ function sendImage(gl) {
 function tick() {
   requestAnimationFrame(tick);
   const now = performance.now();
-  const imageDue = now >= nextImage && conn.state === 'connected' && conn.backlog() < 2 * W * H * 4;
-  const posed = state.pending !== null && state.joints;
-  // Draw for a new frame, an image due, or the camera and mouth moving.
-  if (!posed && !imageDue && now - lastRender < 100 && !cameraRig.moving() && !figure.face.moving(now)) {
-    return;
+  // A read the GPU has finished goes out first.
+  const done = readback.collect();
+  if (done) {
+    const t = performance.now();
+    prof.fetch += t - now;
+    prof.wait += t - done.at;
+    sendImage(done.timeUs);
   }
+  const imageDue = now >= nextImage && conn.state === 'connected' && conn.backlog() < 2 * W * H * 4 &&
+    readback.free();
+  const posed = state.pending !== null && state.joints;
+  // Draw for a new frame, the camera or mouth moving, or every 100 ms; and
+  // while the server takes images, only when one is due (a draw costs as
+  // much as its image in software WebGL: draws between images would slow
+  // the images down).
+  const changed = posed || now - lastRender >= 100 || cameraRig.moving() || figure.face.moving(now);
+  const feeding = conn.state === 'connected' && readMode === 'async';
+  if (feeding ? !(imageDue && changed) : !changed && !imageDue) return;
+  prof.ticks++;
   const dt = Math.min(0.1, (now - lastRender) / 1000);
   lastRender = now;
+  const t0 = performance.now();
   if (posed) {
     const world = solver.solve(state.joints);
     figure.update(world, solver.hips, state.weights, dt, now);
@@ -197,12 +232,15 @@ function tick() {
   }
   cameraRig.update(dt);
   const t1 = performance.now();
-  prof.pose += t1 - now;
+  prof.pose += t1 - t0;
   renderer.render(scene, camera);
   prof.render += performance.now() - t1;
   // An image when one is due, unless the socket still holds two.
   if (imageDue) {
-    sendImage(renderer.getContext());
+    const t2 = performance.now();
+    const ready = readback.start(state.shownTimeUs, t2);
+    prof.read += performance.now() - t2;
+    if (ready) sendImage(state.shownTimeUs);
     nextImage = Math.max(nextImage + period, now - period);
   }
   if (now - fpsWindow.t >= 1000) {

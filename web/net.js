@@ -6,8 +6,8 @@
 
 const IMAGE_BIT = 0x80000000;
 export const CT = { Viseme: 0, VoiceCommand: 1, KinectBody: 2, KinectFace: 3, Hello: 8,
-  RecordEvent: 9, Control: 10 };
-export const CONTROL = { start: 0, stop: 1, mark: 2, toggle: 3 };
+  RecordEvent: 9, Control: 10, Playback: 11 };
+export const CONTROL = { start: 0, stop: 1, mark: 2, toggle: 3, pause: 4, resume: 5, seek: 6 };
 
 export class Connection extends EventTarget {
   constructor(config, token) {
@@ -77,8 +77,12 @@ export class Connection extends EventTarget {
     return true;
   }
 
-  control(type, label) {
-    return this.send({ CommandType: CT.Control, Control: { Type: CONTROL[type], Label: label || '' } });
+  // A control: start, stop, mark, toggle (recording); pause, resume, seek
+  // (a replay; seek to timeUs, the frame time in microseconds).
+  control(type, label, timeUs) {
+    const c = { Type: CONTROL[type], Label: label || '' };
+    if (type === 'seek') c.TimeUs = Math.round(timeUs);
+    return this.send({ CommandType: CT.Control, Control: c });
   }
 
   // Bytes the browser has not sent yet (images wait while this is high).

@@ -2,7 +2,8 @@
  * frames_out.c - the .y4m writer of `serve --frames-out`: rendered images
  * from clients, converted to YUV 4:4:4 (BT.601, limited range) and written
  * as a YUV4MPEG2 stream by a thread of its own. The live loop hands an
- * image over through a one-slot mailbox and never waits for the disk.
+ * image over through a small queue (4 images: a burst from a browser that
+ * came in late is written, not dropped) and never waits for the disk.
  */
 #include <errno.h>
 #include <stdlib.h>
@@ -55,11 +56,13 @@ static void *y4m_main(void *arg)
     size_t work_cap = 0, planes_cap = 0;
     pthread_mutex_lock(&w->lock);
     for (;;) {
-        while (!w->box.full && !w->quit)
+        while (!w->count && !w->quit)
             pthread_cond_wait(&w->cond, &w->lock);
         rf_image_header h;
-        if (!rf__image_box_take(&w->box, &work, &work_cap, &h, NULL))
+        if (!w->count || !rf__image_box_take(&w->box[w->head], &work, &work_cap, &h, NULL))
             break; /* quit, nothing waiting */
+        w->head = (w->head + 1) % Y4M_QUEUE;
+        w->count--;
         pthread_mutex_unlock(&w->lock);
         int ok = 1;
         if (w->width == 0) {
@@ -116,15 +119,24 @@ int rf__y4m_open(y4m_writer *w, const char *path, float fps)
     return 0;
 }
 
-/* Hands an image to the writer; replaces (and counts) one still waiting. */
+/* Hands an image to the writer; when the queue is full the oldest image
+ * waiting is dropped (counted). */
 void rf__y4m_offer(y4m_writer *w, const rf_image_header *h, const uint8_t *px, size_t len)
 {
     if (!w->running)
         return;
     pthread_mutex_lock(&w->lock);
-    w->dropped += rf__image_box_put(&w->box, h, px, len);
-    if (w->box.full)
-        pthread_cond_signal(&w->cond);
+    unsigned depth = len <= Y4M_QUEUE_BYTES ? Y4M_QUEUE : 1;
+    while (w->count >= depth) {
+        w->box[w->head].full = 0;
+        w->head = (w->head + 1) % Y4M_QUEUE;
+        w->count--;
+        w->dropped++;
+    }
+    w->dropped += rf__image_box_put(&w->box[(w->head + w->count) % Y4M_QUEUE], h, px, len);
+    if (w->box[(w->head + w->count) % Y4M_QUEUE].full)
+        w->count++;
+    pthread_cond_signal(&w->cond);
     pthread_mutex_unlock(&w->lock);
 }
 
@@ -138,7 +150,8 @@ void rf__y4m_close(y4m_writer *w)
     pthread_mutex_unlock(&w->lock);
     pthread_join(w->thread, NULL);
     fclose(w->fp);
-    rf__image_box_free(&w->box);
+    for (int i = 0; i < Y4M_QUEUE; i++)
+        rf__image_box_free(&w->box[i]);
     pthread_mutex_destroy(&w->lock);
     pthread_cond_destroy(&w->cond);
     w->running = 0;

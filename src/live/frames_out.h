@@ -13,6 +13,9 @@
 
 #include "image_box.h"
 
+#define Y4M_QUEUE       4
+#define Y4M_QUEUE_BYTES (1920u * 1080u * 4u)
+
 typedef struct {
     pthread_t thread;
     pthread_mutex_t lock;
@@ -21,7 +24,10 @@ typedef struct {
     FILE *fp;
     char path[4096];
     float fps;
-    image_box box; /* one image waiting */
+    /* images waiting, oldest first: a ring of Y4M_QUEUE (images of at
+     * most Y4M_QUEUE_BYTES; a larger one waits alone) */
+    image_box box[4];
+    unsigned head, count;
     /* the file's size, fixed by the first image */
     uint32_t width, height;
     int mono;
