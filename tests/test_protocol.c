@@ -166,6 +166,28 @@ static void test_hello_control_record(void)
     CHECK(out.control.type == RF_CONTROL_MARK);
     CHECK(strcmp(out.control.label, "take 2 starts") == 0);
 
+    /* A replay's seek and its play state (new in issue 16). */
+    rf_message_init(&m, RF_MSG_CONTROL);
+    m.control.type = RF_CONTROL_SEEK;
+    m.control.t_us = 2500000;
+    REQUIRE(rf_protocol_encode(&data, &len, 0, &m, NULL, NULL) == 0);
+    CHECK(rf_protocol_decode(&out, NULL, data + 4, len - 4) == 0);
+    free(data);
+    CHECK(out.kind == RF_MSG_CONTROL && out.control.type == RF_CONTROL_SEEK);
+    CHECK(out.control.t_us == 2500000);
+    rf_message_init(&m, RF_MSG_PLAYBACK);
+    m.playback.paused = 1;
+    m.playback.t_us = 2534046;
+    m.playback.stream_us = 38535000;
+    m.playback.start_us = 0;
+    m.playback.duration_us = 5166934;
+    REQUIRE(rf_protocol_encode(&data, &len, 0, &m, NULL, NULL) == 0);
+    CHECK(rf_protocol_decode(&out, NULL, data + 4, len - 4) == 0);
+    free(data);
+    CHECK(out.kind == RF_MSG_PLAYBACK && out.playback.paused == 1);
+    CHECK(out.playback.t_us == 2534046 && out.playback.stream_us == 38535000);
+    CHECK(out.playback.duration_us == 5166934 && out.playback.start_us == 0);
+
     rf_message_init(&m, RF_MSG_RECORD);
     m.record.type = RF_RECORD_STOPPED;
     m.record.frames = 300;

@@ -18,6 +18,7 @@
 #include <stdint.h>
 
 #include "reflecta/common.h"
+#include "reflecta/source.h"
 #include "reflecta/take.h"
 
 RF_BEGIN_DECL
@@ -41,7 +42,8 @@ typedef enum {
     RF_MSG_HELLO = 1,   /**< the handshake */
     RF_MSG_RECORD = 2,  /**< a recording event */
     RF_MSG_CONTROL = 3, /**< a control (client to server) */
-    RF_MSG_OTHER = 4    /**< a 2015 message without a frame (viseme, voice, keys) */
+    RF_MSG_OTHER = 4,   /**< a 2015 message without a frame (viseme, voice, keys) */
+    RF_MSG_PLAYBACK = 5 /**< a replay's play state (server to client) */
 } rf_msg_kind;
 
 /** The type of a recording event. */
@@ -57,7 +59,10 @@ typedef enum {
     RF_CONTROL_START = 0,
     RF_CONTROL_STOP = 1,
     RF_CONTROL_MARK = 2,
-    RF_CONTROL_TOGGLE = 3
+    RF_CONTROL_TOGGLE = 3,
+    RF_CONTROL_PAUSE = 4,  /**< pause a replay source */
+    RF_CONTROL_RESUME = 5, /**< resume a paused replay */
+    RF_CONTROL_SEEK = 6    /**< a replay to rf_control.t_us */
 } rf_control_type;
 
 /** A Hello: who speaks, which protocol version, what source. */
@@ -87,6 +92,7 @@ typedef struct {
     rf_control_type type; /**< start, stop, toggle or mark */
     char path[256];       /**< start: the take's file name ("" : the server chooses) */
     char label[128];      /**< mark: its label */
+    int64_t t_us;         /**< seek: the take's time to go to, microseconds */
 } rf_control;
 
 /** One decoded (or to-be-encoded) message. Only the part named by kind is
@@ -102,6 +108,7 @@ typedef struct {
     rf_hello hello;         /**< RF_MSG_HELLO: the Hello */
     rf_record_event record; /**< RF_MSG_RECORD: the recording event */
     rf_control control;     /**< RF_MSG_CONTROL: the control */
+    rf_play_state playback; /**< RF_MSG_PLAYBACK: a replay's play state (source.h) */
 } rf_message;
 
 /** Pixel formats of rendered images. */

@@ -15,7 +15,8 @@
  *                          bodies=N (1..6), fps=F (30), seed=S, noise=M
  *                          (metres, 0.002), face=0|1
  *   replay:FILE[,OPT...]   any readable take (rf_reader_open) at its real
- *                          pace; speed=X (1; 0 = as fast as possible), loop
+ *                          pace; speed=X (1; 0 = as fast as possible), loop;
+ *                          it pauses, resumes and seeks (rf_source_play)
  *   kinect-osc:[HOST:]PORT KinectV2-OSC messages over UDP (HOST 127.0.0.1)
  *   vmc:[HOST:]PORT        VMC protocol input over UDP (HOST 127.0.0.1)
  */
@@ -58,6 +59,34 @@ RF_EXTERN int rf_source_poll(rf_source *src, rf_frame *frame, int64_t now_ns);
 RF_EXTERN void rf_source_counts(const rf_source *src, uint64_t *accepted, uint64_t *rejected);
 /** The source's note for the summary (rf_source_ops.note), "" when none. */
 RF_EXTERN void rf_source_note(const rf_source *src, char *buf, size_t size);
+/** What rf_source_play does. */
+typedef enum {
+    RF_PLAY_QUERY = 0,  /**< nothing: the state only */
+    RF_PLAY_PAUSE = 1,  /**< hold: no frame until resumed or seeked */
+    RF_PLAY_RESUME = 2, /**< play on at the source's pace from the next frame */
+    RF_PLAY_SEEK = 3    /**< to the first frame at or after t_us (the take's time, clamped to it) */
+} rf_play_op;
+
+/** A source's play state (rf_source_play). */
+typedef struct {
+    int paused;          /**< 1 while paused */
+    int64_t t_us;        /**< the take's time of the next frame, microseconds */
+    int64_t stream_us;   /**< the next frame's time in the stream (its t_us) */
+    int64_t start_us;    /**< the take's time of its first frame */
+    int64_t duration_us; /**< the take's first to last frame, microseconds */
+} rf_play_state;
+
+/**
+ * Pauses, resumes or seeks a source that can (replay), at CLOCK_MONOTONIC
+ * now_ns, and gives its play state in *state (may be NULL). A seek while
+ * paused yields the frame sought once (rf_source_poll), then holds it. The
+ * frames' times (t_us) only go forward: after a seek the stream goes on one
+ * period after the last frame, as across a loop; state gives both times.
+ * RF_EUNSUP for a source that cannot (synthetic, network sources).
+ */
+RF_EXTERN int rf_source_play(rf_source *src, rf_play_op op, int64_t t_us, int64_t now_ns,
+                             rf_play_state *state);
+
 /** Frees @p src and everything it owns; NULL does nothing. */
 RF_EXTERN void rf_source_free(rf_source *src);
 

@@ -162,6 +162,7 @@ typedef struct {
     char *face_names[RF_MAX_FACE_CHANNELS];
     Reflecta__Protocol__RecordEventMessage record;
     Reflecta__Protocol__ControlMessage control;
+    Reflecta__Protocol__PlaybackMessage playback;
     size_t next_tf;
 } encode_scratch;
 
@@ -404,7 +405,27 @@ static int encode_core(uint8_t **out, size_t cap, size_t *len, size_t reserve, i
         c->type = (Reflecta__Protocol__ControlType)msg->control.type;
         c->path = msg->control.path[0] ? (char *)msg->control.path : NULL;
         c->label = msg->control.label[0] ? (char *)msg->control.label : NULL;
+        c->has_timeus = msg->control.type == RF_CONTROL_SEEK;
+        c->timeus = msg->control.t_us;
         cm.control = c;
+        break;
+    }
+    case RF_MSG_PLAYBACK: {
+        Reflecta__Protocol__PlaybackMessage *p = &s->playback;
+        reflecta__protocol__playback_message__init(p);
+        cm.has_commandtype = 1;
+        cm.commandtype = REFLECTA__PROTOCOL__COMMAND_TYPE__Playback;
+        p->has_paused = 1;
+        p->paused = msg->playback.paused != 0;
+        p->has_timeus = 1;
+        p->timeus = msg->playback.t_us;
+        p->has_durationus = 1;
+        p->durationus = msg->playback.duration_us;
+        p->has_startus = msg->playback.start_us != 0;
+        p->startus = msg->playback.start_us;
+        p->has_streamus = 1;
+        p->streamus = msg->playback.stream_us;
+        cm.playback = p;
         break;
     }
     default:
@@ -665,6 +686,14 @@ int rf_protocol_decode(rf_message *out, rf_frame *frame, const uint8_t *data, si
         m.control.type = (rf_control_type)(cm->control->has_type ? cm->control->type : 0);
         copy_str(m.control.path, sizeof m.control.path, cm->control->path);
         copy_str(m.control.label, sizeof m.control.label, cm->control->label);
+        m.control.t_us = cm->control->timeus;
+    } else if (cm->playback) {
+        m.kind = RF_MSG_PLAYBACK;
+        m.playback.paused = cm->playback->paused;
+        m.playback.t_us = cm->playback->timeus;
+        m.playback.duration_us = cm->playback->durationus;
+        m.playback.start_us = cm->playback->startus;
+        m.playback.stream_us = cm->playback->streamus;
     } else if (cm->record) {
         m.kind = RF_MSG_RECORD;
         m.record.type = (rf_record_event_type)(cm->record->has_type ? cm->record->type : 0);

@@ -160,6 +160,15 @@ static void client_push(rf_server *s, client *c, msg_t *m)
     c->count++;
 }
 
+void rf__server_client_send(rf_server *s, client *c, msg_t *m)
+{
+    if (c->dead)
+        return;
+    client_push(s, c, m);
+    if (rf__server_client_flush(c) < 0)
+        rf__server_client_kill(c, "connection closed");
+}
+
 /* Writes what the client takes now. 0, or RF_ECLOSED when it is gone. */
 int rf__server_client_flush(client *c)
 {
@@ -335,17 +344,22 @@ static const char *bad_take_name(const char *p)
     return NULL;
 }
 
-static const char *const control_names[] = {"start", "stop", "mark", "toggle"};
+static const char *const control_names[] = {"start", "stop",   "mark", "toggle",
+                                            "pause", "resume", "seek"};
 
 static void handle_control(rf_server *s, client *c, const rf_control *ctl)
 {
-    const char *what = (unsigned)ctl->type < 4 ? control_names[ctl->type] : "an unknown control";
+    const char *what = (unsigned)ctl->type < 7 ? control_names[ctl->type] : "an unknown control";
     if (!c->control) {
         s->st.refused_controls++;
         log_refusal(s, s->st.refused_controls,
                     "client %u (%s): refused %s: no credential (the token, or a unix socket of "
                     "the same user)",
                     c->id, c->conn.peer, what);
+        return;
+    }
+    if (ctl->type >= RF_CONTROL_PAUSE && ctl->type <= RF_CONTROL_SEEK) {
+        rf__server_play_control(s, c, ctl);
         return;
     }
     const char *name = NULL;
@@ -408,6 +422,8 @@ static void handle_message(rf_server *s, client *c, const uint8_t *data, size_t 
         } else if (m.hello.token[0]) {
             s->st.bad_input++;
         }
+        if (c->authed)
+            rf__server_play_hello(s, c);
         return;
     }
     if (!c->authed || !c->hello) {

@@ -208,4 +208,12 @@ int rf__server_record_start_named(rf_server *s, const char *name);
 /* A Failed event (and the log line) for a take that did not start. */
 void rf__server_record_failed(rf_server *s, const char *path, const char *why);
 
+/* server_client.c: one message queued to one client and flushed. */
+void rf__server_client_send(rf_server *s, client *c, msg_t *m);
+/* server_play.c: a pause / resume / seek control from a client with the
+ * credential, to the source; the play state to every client. And the play
+ * state to one client (after its Hello), when the source has one. */
+void rf__server_play_control(rf_server *s, client *c, const rf_control *ctl);
+void rf__server_play_hello(rf_server *s, client *c);
+
 #endif

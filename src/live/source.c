@@ -90,6 +90,16 @@ int rf_source_poll(rf_source *src, rf_frame *frame, int64_t now_ns)
     return src->ops->poll(src->impl, frame, now_ns);
 }
 
+int rf_source_play(rf_source *src, rf_play_op op, int64_t t_us, int64_t now_ns,
+                   rf_play_state *state)
+{
+    if (!src->ops->play)
+        return rf_error_set(RF_EUNSUP, src->spec, 0, 0,
+                            "a %s source cannot pause or seek (a replay can)", src->ops->name);
+    rf_play_state st;
+    return src->ops->play(src->impl, op, t_us, now_ns, state ? state : &st);
+}
+
 void rf_source_note(const rf_source *src, char *buf, size_t size)
 {
     if (size)
@@ -410,7 +420,7 @@ static void synth_free(void *impl)
 }
 
 static const rf_source_ops synth_ops = {"synthetic",  NULL,       synth_due, synth_poll,
-                                        synth_counts, synth_free, NULL};
+                                        synth_counts, synth_free, NULL,      NULL};
 
 static int synth_option(void *ctx, const char *key, const char *value)
 {
@@ -469,11 +479,17 @@ typedef struct {
     int have_next;
     double speed; /* 0: as fast as possible */
     int loop;
-    int64_t start_ns;  /* monotonic time of the first frame */
+    int64_t start_ns;  /* monotonic time of the first frame (or of a resume, a seek) */
+    int64_t pace_us;   /* t_us of the frame due at start_ns */
     int64_t first_us;  /* t_us of the file's first frame */
     int64_t offset_us; /* added to t_us after each loop */
     int64_t last_us;
     uint64_t frames;
+    /* playback controls */
+    int paused;
+    int show_one;       /* paused after a seek: the frame sought goes out once */
+    int64_t take_first; /* the file's first and last frame times */
+    int64_t take_last;
 } replay;
 
 static int replay_read(replay *r)
@@ -501,11 +517,11 @@ static int replay_read(replay *r)
 static int64_t replay_due(void *impl)
 {
     replay *r = impl;
-    if (!r->have_next)
+    if (!r->have_next || (r->paused && !r->show_one))
         return -1;
-    if (r->start_ns == 0 || r->speed <= 0)
+    if (r->start_ns == 0 || r->speed <= 0 || r->show_one)
         return 0;
-    return r->start_ns + (int64_t)((double)(r->next.t_us - r->first_us) * 1000.0 / r->speed);
+    return r->start_ns + (int64_t)((double)(r->next.t_us - r->pace_us) * 1000.0 / r->speed);
 }
 
 static int replay_poll(void *impl, rf_frame *frame, int64_t now_ns)
@@ -515,10 +531,11 @@ static int replay_poll(void *impl, rf_frame *frame, int64_t now_ns)
         return RF_ECLOSED;
     if (r->start_ns == 0) {
         r->start_ns = now_ns;
-        r->first_us = r->next.t_us;
+        r->first_us = r->pace_us = r->next.t_us;
     }
-    if (now_ns < replay_due(r))
+    if ((r->paused && !r->show_one) || now_ns < replay_due(r))
         return 0;
+    r->show_one = 0;
     rf_frame_copy(frame, &r->next);
     r->last_us = frame->t_us;
     r->frames++;
@@ -542,8 +559,80 @@ static void replay_free(void *impl)
     free(r);
 }
 
+/* The first frame at or after t (the file's time), from the start again
+ * when t is behind the next frame. The stream's time goes on forward (one
+ * period after the last frame sent, as across a loop): the filters and a
+ * recording see time only go forward. 0 or <0 (the stream ends). */
+static int replay_seek(replay *r, int64_t t)
+{
+    if (t < r->take_first)
+        t = r->take_first;
+    if (t > r->take_last)
+        t = r->take_last;
+    if (!r->have_next || t < r->next.t_us - r->offset_us) {
+        rf_reader *again = NULL;
+        if (rf_reader_open(&again, r->path, rf_reader_format(r->reader)) < 0)
+            return -1;
+        rf_reader_free(r->reader);
+        r->reader = again;
+        r->have_next = 0;
+        int rc = rf_reader_next(r->reader, &r->next);
+        if (rc <= 0)
+            return rc < 0 ? rc : -1;
+        r->next.t_us += r->offset_us;
+        r->have_next = 1;
+    }
+    /* The file's last frame is at take_last >= t: the loop stops on it. */
+    while (r->have_next && r->next.t_us - r->offset_us < t)
+        if (replay_read(r) < 0)
+            return -1;
+    if (r->frames > 0) {
+        float fps = rf_reader_meta(r->reader)->nominal_fps;
+        int64_t file_t = r->next.t_us - r->offset_us;
+        r->offset_us = r->last_us + (int64_t)(fps > 0 ? 1e6 / fps : 33333) - file_t;
+        r->next.t_us = file_t + r->offset_us;
+    }
+    return 0;
+}
+
+static int replay_play(void *impl, rf_play_op op, int64_t t_us, int64_t now_ns,
+                       rf_play_state *state)
+{
+    replay *r = impl;
+    int err = 0;
+    switch (op) {
+    case RF_PLAY_PAUSE:
+        r->paused = 1;
+        break;
+    case RF_PLAY_RESUME:
+        r->paused = 0;
+        r->show_one = 0;
+        break;
+    case RF_PLAY_SEEK:
+        if ((err = replay_seek(r, t_us)) < 0)
+            err = rf_error_set(RF_EIO, r->path, 0, 0, "seek to %.3f s failed", (double)t_us / 1e6);
+        r->show_one = r->paused;
+        break;
+    default:
+        break;
+    }
+    if (op == RF_PLAY_RESUME || op == RF_PLAY_SEEK) {
+        /* The next frame is due now; the pace goes on from it. */
+        if (r->start_ns == 0)
+            r->first_us = r->take_first;
+        r->start_ns = now_ns > 0 ? now_ns : 1;
+        r->pace_us = r->next.t_us;
+    }
+    state->paused = r->paused;
+    state->t_us = r->have_next ? r->next.t_us - r->offset_us : r->take_last;
+    state->stream_us = r->have_next ? r->next.t_us : r->last_us;
+    state->start_us = r->take_first;
+    state->duration_us = r->take_last - r->take_first;
+    return err;
+}
+
 static const rf_source_ops replay_ops = {"replay",      NULL,        replay_due, replay_poll,
-                                         replay_counts, replay_free, NULL};
+                                         replay_counts, replay_free, NULL,       replay_play};
 
 static int replay_option(void *ctx, const char *key, const char *value)
 {
@@ -556,6 +645,28 @@ static int replay_option(void *ctx, const char *key, const char *value)
     else
         return rf_error_set(RF_EINVAL, "replay", 0, 0, "bad option '%s' (speed=X, loop)", key);
     return 0;
+}
+
+/* The take's first and last frame times (for seeks and the play state):
+ * one pass over the file, with a reader of its own. */
+static int replay_span(replay *r)
+{
+    r->take_first = r->take_last = r->have_next ? r->next.t_us : 0;
+    rf_reader *scan = NULL;
+    int err = rf_reader_open(&scan, r->path, rf_reader_format(r->reader));
+    if (err < 0)
+        return err;
+    rf_frame f;
+    if ((err = rf_frame_init(&f, rf_reader_meta(scan)->joint_count)) < 0) {
+        rf_reader_free(scan);
+        return err;
+    }
+    while ((err = rf_reader_next(scan, &f)) > 0)
+        if (f.t_us > r->take_last)
+            r->take_last = f.t_us;
+    rf_frame_dispose(&f);
+    rf_reader_free(scan);
+    return err < 0 ? err : 0;
 }
 
 static int replay_open(rf_source **out, const char *rest, const char *spec)
@@ -588,7 +699,8 @@ static int replay_open(rf_source **out, const char *rest, const char *spec)
         return err;
     }
     const rf_take_meta *meta = rf_reader_meta(r->reader);
-    if ((err = rf_frame_init(&r->next, meta->joint_count)) < 0 || (err = replay_read(r)) < 0) {
+    if ((err = rf_frame_init(&r->next, meta->joint_count)) < 0 || (err = replay_read(r)) < 0 ||
+        (err = replay_span(r)) < 0) {
         replay_free(r);
         return err;
     }

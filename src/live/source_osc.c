@@ -516,7 +516,7 @@ static void kosc_handle(osc_src *s, const char *path, const char *types, lo_arg 
 }
 
 static const rf_source_ops kosc_ops = {"kinect-osc", osc_fd,   osc_due, osc_poll,
-                                       osc_counts,   osc_free, NULL};
+                                       osc_counts,   osc_free, NULL,    NULL};
 
 int rf_source_open_kinect_osc(rf_source **out, const char *spec)
 {
@@ -847,8 +847,8 @@ static void vmc_handle(osc_src *s, const char *path, const char *types, lo_arg *
     s->accepted++;
 }
 
-static const rf_source_ops vmc_ops = {"vmc",      osc_fd,   osc_due, osc_poll,
-                                      osc_counts, osc_free, vmc_note};
+static const rf_source_ops vmc_ops = {"vmc",      osc_fd,   osc_due,  osc_poll,
+                                      osc_counts, osc_free, vmc_note, NULL};
 
 int rf_source_open_vmc(rf_source **out, const char *spec)
 {

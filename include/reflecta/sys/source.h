@@ -32,6 +32,9 @@ typedef struct {
     /** Optional: one line for the summary about what the source took or
      * left (vmc: the blend-shape names it did not know), "" for nothing. */
     void (*note)(void *impl, char *buf, size_t size);
+    /** Optional: playback controls (rf_source_play), for a source that has
+     * them (replay); NULL for the others. 0 or <0. */
+    int (*play)(void *impl, rf_play_op op, int64_t t_us, int64_t now_ns, rf_play_state *state);
 } rf_source_ops;
 
 /** Wraps a module's impl (taken over, freed with ops->free) with meta. */
