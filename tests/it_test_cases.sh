@@ -2,7 +2,8 @@
 # The unit-test harness (tests/test.h): a test binary lists its cases
 # (--list), runs only the cases named on its command line (with or without
 # the test_ prefix), and fails when a name matches no case, so a typo never
-# passes by running nothing.
+# passes by running nothing. test_math is checked in full; every other unit
+# test binary must list its cases and refuse an unknown name too.
 set -euo pipefail
 t=$(dirname "${RF_BIN:?}")/tests/test_math
 [ -x "$t" ] || { echo "skip: no $t"; exit 77; }
@@ -35,4 +36,23 @@ else
 fi
 all=$("$t" | grep -c -e '^ok  ' -e '^FAIL' || true)
 [ "$all" = "$n" ] && ok "no name runs all $n cases" || bad "no name ran $all of $n"
+# Every unit test binary takes case names (TEST_ARGS): --list runs nothing,
+# an unknown name fails, naming it, and runs no case.
+for b in "$(dirname "$t")"/test_*; do
+    [ -x "$b" ] && [ -f "$b" ] || continue
+    name=$(basename "$b")
+    listed=$("$b" --list 2>&1) || { bad "$name --list failed: $(echo "$listed" | tail -2)"; continue; }
+    if [ -z "$listed" ] || echo "$listed" | grep -q -e '^ok  ' -e '^FAIL'; then
+        bad "$name --list did not list its cases: $(echo "$listed" | head -3)"
+        continue
+    fi
+    if "$b" no_such_case >"$tmp/$name.none" 2>&1; then
+        bad "$name: an unknown case name passed (does its main call TEST_ARGS?)"
+    elif grep -q -e '^ok  ' -e '^FAIL' "$tmp/$name.none" ||
+        ! grep -q "no test case named 'no_such_case'" "$tmp/$name.none"; then
+        bad "$name: an unknown case name ran cases or was not named: $(head -3 "$tmp/$name.none")"
+    else
+        ok "$name: $(echo "$listed" | wc -l) cases listed, an unknown name refused"
+    fi
+done
 exit $fail

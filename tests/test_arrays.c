@@ -213,8 +213,9 @@ static void test_read_errors(void)
     CHECK(rf_arrays_read(&a, "/nonexistent/x.skeleton", 0) < 0 && !a);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
+    TEST_ARGS(argc, argv);
     RUN(test_round_trip);
     RUN(test_repeated_ids);
     RUN(test_solve_and_write);

@@ -121,8 +121,9 @@ static void test_bad_arguments(void)
     rf_pose_arrays_free(NULL);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
+    TEST_ARGS(argc, argv);
     RUN(test_same_as_solve_live);
     RUN(test_bad_arguments);
     return TEST_EXIT();
