@@ -135,16 +135,8 @@ static const speech_map speech_table[] = {
     {"j", 6, -1},
 };
 
-static const char *const viseme_names[RF_VISEME_COUNT] = {
-    "SILENCE",     "AE_AX_AH", "AA",  "AO",    "EY_EH_UH", "ER",    "Y_IY_IH_IX", "W_UW",
-    "OW",          "AW",       "OY",  "AY",    "H",        "R",     "L",          "S_Z",
-    "SH_CH_JH_ZH", "TH_DH",    "F_V", "D_T_N", "K_G_NG",   "P_B_M",
-};
-
-const char *rf_viseme_name(int id)
-{
-    return id >= 0 && id < RF_VISEME_COUNT ? viseme_names[id] : "?";
-}
+/* rf_viseme_name is in src/core/names.c: the command's tap names visemes in
+ * a build without the voice stage too. */
 
 int rf_speech_phoneme_visemes(const char *mnemonic, int out[2])
 {
