@@ -3,7 +3,9 @@
 # (--list), runs only the cases named on its command line (with or without
 # the test_ prefix), and fails when a name matches no case, so a typo never
 # passes by running nothing. test_math is checked in full; every other unit
-# test binary must list its cases and refuse an unknown name too.
+# test binary must list its cases and refuse an unknown name too. And no
+# CHECK or REQUIRE joins conditions with a top-level && (a failure must say
+# which condition failed: one condition a check).
 set -euo pipefail
 t=$(dirname "${RF_BIN:?}")/tests/test_math
 [ -x "$t" ] || { echo "skip: no $t"; exit 77; }
@@ -55,4 +57,50 @@ for b in "$(dirname "$t")"/test_*; do
         ok "$name: $(echo "$listed" | wc -l) cases listed, an unknown name refused"
     fi
 done
+# One condition a check. The files of the other stages' current work are
+# noted, not failed, until their owners split them (JOINED_PENDING).
+src=${RF_SRC:?}
+pending=${JOINED_PENDING:-test_solve.c test_ground.c test_keys.c test_anim.c test_gltf.c}
+if joined=$(python3 - "$src"/tests/test_*.c <<'PY'
+import re, sys
+def conds(text):
+    for m in re.finditer(r"(?m)^[ \t]*(CHECK|REQUIRE)\(", text):
+        i, depth, quote, start = m.end(), 1, None, m.end()
+        while depth and i < len(text):
+            c = text[i]
+            if quote:
+                if c == "\\":
+                    i += 1
+                elif c == quote:
+                    quote = None
+            elif c in "\"'":
+                quote = c
+            elif c in "([{":
+                depth += 1
+            elif c in ")]}":
+                depth -= 1
+            elif depth == 1 and text.startswith("&&", i):
+                rest = text[i + 2:].lstrip()
+                if not (text[start:i].strip() == "0" and rest.startswith('"')):
+                    yield text.count("\n", 0, m.start()) + 1, " ".join(text[m.start():].split("\n")[0].split())
+                    break
+            i += 1
+for path in sys.argv[1:]:
+    for line, what in conds(open(path).read()):
+        print(f"{path.rsplit('/', 1)[-1]}:{line}: {what}")
+PY
+); then
+    for f in $(echo "$joined" | cut -d: -f1 | sort -u); do
+        n=$(echo "$joined" | grep -c "^$f:")
+        case " $pending " in
+        *" $f "*) echo "note $f: $n checks still join conditions with && (its owner's to split)" ;;
+        *) bad "$f: $n checks join conditions with && (split them, one condition a check):"
+           echo "$joined" | grep "^$f:" | head -5 | sed 's/^/    /' ;;
+        esac
+    done
+    [ -n "$(echo "$joined" | grep -v -E "^($(echo $pending | tr ' ' '|')):" | grep .)" ] ||
+        ok "one condition a check in every unit test (but: $pending)"
+else
+    bad "the && check did not run"
+fi
 exit $fail

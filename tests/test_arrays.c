@@ -96,7 +96,8 @@ static void test_round_trip(void)
         CHECK(buffers_equal(&b1, &b2));
         if (n == 0) {
             CHECK_EQ_INT(info.bodies, 2);
-            CHECK(b1.v.ids[0] == 72057594037931101ull && b1.v.ids[1] == 72057594037931143ull);
+            CHECK(b1.v.ids[0] == 72057594037931101ull);
+            CHECK(b1.v.ids[1] == 72057594037931143ull);
         }
         buffers_free(&b1);
         buffers_free(&b2);
@@ -134,9 +135,12 @@ static void test_repeated_ids(void)
     memset(&w, 0, sizeof w);
     w.pos = &back[0][0][0][0], w.ids = ids2;
     rf_arrays_fill(a, &w);
-    CHECK(ids2[0] == 0 && ids2[1] == 0 && ids2[2] == 7);
+    CHECK(ids2[0] == 0);
+    CHECK(ids2[1] == 0);
+    CHECK(ids2[2] == 7);
     CHECK_EQ_DBL(back[0][1][3][0], 2.0);
-    CHECK(isnan(back[0][2][0][0]) && back[2][2][0][0] == 3.0f);
+    CHECK(isnan(back[0][2][0][0]));
+    CHECK(back[2][2][0][0] == 3.0f);
     rf_arrays_free(a);
 
     /* A NaN position in a present body, times going back, a zero rotation. */
@@ -164,7 +168,10 @@ static void test_solve_and_write(void)
     REQUIRE(m);
     rf_arrays_motion_info mi;
     rf_arrays_motion_info_get(m, &mi);
-    CHECK(mi.samples > 150 && mi.bones > 50 && mi.fps == 30.0 && mi.standard == 1);
+    CHECK(mi.samples > 150);
+    CHECK(mi.bones > 50);
+    CHECK(mi.fps == 30.0);
+    CHECK(mi.standard == 1);
     CHECK_EQ_STR(rf_arrays_motion_name(m, (size_t)-1), "mecanim");
     CHECK_EQ_STR(rf_arrays_motion_name(m, 0), "Hips");
     float *local = malloc(mi.samples * mi.bones * 16);
@@ -173,19 +180,23 @@ static void test_solve_and_write(void)
     memset(&mv, 0, sizeof mv);
     mv.local = local, mv.parents = parents;
     rf_arrays_motion_fill(m, &mv);
-    CHECK(parents[0] == -1 && fabsf(local[3]) > 0.5f);
+    CHECK(parents[0] == -1);
+    CHECK(fabsf(local[3]) > 0.5f);
     free(local);
     rf_arrays_motion_free(m);
     m = NULL;
 
     const char *bad[] = {"rig=robot"};
-    CHECK(rf_arrays_solve(&m, a, 0, bad, 1) == RF_EINVAL && !m);
+    CHECK(rf_arrays_solve(&m, a, 0, bad, 1) == RF_EINVAL);
+    CHECK(!m);
     CHECK(strstr(rf_error_last()->message, "robot") != NULL);
-    CHECK(rf_arrays_solve(&m, a, 5, NULL, 0) == RF_ENOTFOUND && !m);
+    CHECK(rf_arrays_solve(&m, a, 5, NULL, 0) == RF_ENOTFOUND);
+    CHECK(!m);
     const char *nokey[] = {"colour=red"};
     CHECK(rf_arrays_solve(&m, a, 0, nokey, 1) == RF_EINVAL);
     const char *badfilter[] = {"filter=nosuchstage"};
-    CHECK(rf_arrays_solve(&m, a, 0, badfilter, 1) < 0 && !m);
+    CHECK(rf_arrays_solve(&m, a, 0, badfilter, 1) < 0);
+    CHECK(!m);
 
     snprintf(out, sizeof out, "%s", test_tmp_path(path, sizeof path, "arrays.bvh"));
     const char *wopt[] = {"rig=mixamo", "units=m", "foot_lock=0"};
@@ -193,7 +204,8 @@ static void test_solve_and_write(void)
     CHECK(access(out, R_OK) == 0);
     const char *wbad[] = {"units=inch"};
     snprintf(out, sizeof out, "%s", test_tmp_path(path, sizeof path, "arrays_bad.bvh"));
-    CHECK(rf_arrays_write(a, out, wbad, 1) == RF_EINVAL && access(out, F_OK) != 0);
+    CHECK(rf_arrays_write(a, out, wbad, 1) == RF_EINVAL);
+    CHECK(access(out, F_OK) != 0);
     CHECK(rf_arrays_write(a, "x.unknown", NULL, 0) == RF_EFORMAT);
     CHECK_OK(rf_arrays_filter(a, "offline"));
     CHECK(rf_arrays_filter(a, "nosuchstage") < 0);
@@ -208,9 +220,11 @@ static void test_read_errors(void)
     REQUIRE(fp);
     fputs("1\n1\n72057594037931101 0 1 2 1 3 0 -0.04 0.1 2\n25\n0.1 0.2 oops\n", fp);
     fclose(fp);
-    CHECK(rf_arrays_read(&a, path, 0) < 0 && !a);
+    CHECK(rf_arrays_read(&a, path, 0) < 0);
+    CHECK(!a);
     CHECK(rf_error_last()->line == 5);
-    CHECK(rf_arrays_read(&a, "/nonexistent/x.skeleton", 0) < 0 && !a);
+    CHECK(rf_arrays_read(&a, "/nonexistent/x.skeleton", 0) < 0);
+    CHECK(!a);
 }
 
 int main(int argc, char **argv)

@@ -78,7 +78,8 @@ static void test_fixture_parse(void)
     CHECK(b.joints[2].parent == 1);
     CHECK(b.joints[3].parent == 2);
     CHECK(b.joints[4].parent == 0);
-    CHECK(b.joints[3].is_end_site && !b.joints[2].is_end_site);
+    CHECK(b.joints[3].is_end_site);
+    CHECK(!b.joints[2].is_end_site);
     CHECK(b.joints[3].channel_count == 0);
     CHECK(b.joints[0].channel_count == 6);
     CHECK(b.joints[2].channel_count == 6);
@@ -111,7 +112,9 @@ static void test_fixture_parse(void)
     CHECK(r2[14] == 90.0f);
     CHECK(r2[15] == -90.0f);
     rf_bvh_dispose(&b);
-    CHECK(b.joints == NULL && b.motion == NULL && b.joint_count == 0);
+    CHECK(b.joints == NULL);
+    CHECK(b.motion == NULL);
+    CHECK(b.joint_count == 0);
 }
 
 static void test_fixture_fk(void)
@@ -410,7 +413,8 @@ static void test_cmu_files(void)
     /* Joint-centre extents: 26.1 units of T-pose arm span, 1.47 m. */
     CHECK(h > 25);
     CHECK(h < 28);
-    CHECK(h * scale > 1.4 && h * scale < 1.9);
+    CHECK(h * scale > 1.4);
+    CHECK(h * scale < 1.9);
     printf("  cmu_01_01 rest height %.2f units = %.3f m\n", h, h * scale);
     rf_bvh_dispose(&b);
 
@@ -557,7 +561,8 @@ static void test_bad_input(void)
     }
     /* Empty and blank input. */
     rf_bvh out;
-    CHECK(rf_bvh_parse(&out, NULL, 0, "x") == RF_EPARSE && rf_error_last()->line == 1);
+    CHECK(rf_bvh_parse(&out, NULL, 0, "x") == RF_EPARSE);
+    CHECK(rf_error_last()->line == 1);
     CHECK(parse_str(&out, "\n\n  \n") == RF_EPARSE);
     CHECK(rf_error_last()->line == 4);
     /* The base itself is good. */
@@ -676,7 +681,8 @@ static void test_take_reader(void)
     REQUIRE(rf_reader_open(&r, path, RF_FMT_UNKNOWN) == 0);
     const rf_take_meta *m = rf_reader_meta(r);
     CHECK(rf_reader_format(r) == RF_FMT_BVH);
-    CHECK(m->joint_set == RF_JOINTS_CUSTOM && m->joint_count == 5);
+    CHECK(m->joint_set == RF_JOINTS_CUSTOM);
+    CHECK(m->joint_count == 5);
     CHECK(strcmp(m->joint_names[3], "Head_End") == 0);
     CHECK(m->joint_parents[3] == 2);
     CHECK_NEAR(m->nominal_fps, 30.0, 1e-3);

@@ -191,7 +191,9 @@ static void check_table(const char *name, const spec_row *spec, size_t n,
     size_t mapped = 0, none = 0;
     for (size_t r = 0; r < map->row_count; r++) {
         const rf_face_map_row *row = &map->rows[r];
-        CHECK(row->note && row->note[0]); /* every row says why */
+        CHECK(row->note != NULL); /* every row says why */
+        if (row->note)
+            CHECK(row->note[0] != '\0');
         if (row->kind == RF_FACE_ROW_NONE) {
             int found = 0;
             for (size_t i = 0; i < n_unmapped; i++)
@@ -339,8 +341,10 @@ static void test_sequences(void)
                 ref_apply(map, maps[m].spec, maps[m].n, x, fixed, want);
                 for (size_t t = 0; t < map->target_count; t++)
                     CHECK_NEAR(out[t], want[t], 1e-3 * fmax(1.0, fabs(want[t])));
-                for (size_t t = 0; fixed && t < map->target_count; t++)
-                    CHECK(out[t] >= 0.0f && out[t] <= 100.0f);
+                for (size_t t = 0; fixed && t < map->target_count; t++) {
+                    CHECK(out[t] >= 0.0f);
+                    CHECK(out[t] <= 100.0f);
+                }
             }
         }
     }
@@ -462,7 +466,8 @@ static void test_names_match_shared_lists(void)
     CHECK(mx->target_count == 50);
     for (int i = 0; i < n && i < (int)mx->target_count; i++)
         CHECK(strcmp(names[i], mx->targets[i]) == 0);
-    CHECK(mx->face_set == RF_FACE_CUSTOM && mx->native_scale == 1.0f);
+    CHECK(mx->face_set == RF_FACE_CUSTOM);
+    CHECK(mx->native_scale == 1.0f);
 
     n = read_names("names/arkit_52_blendshapes.txt", 0, names, 64);
     CHECK(n == 52);
@@ -474,7 +479,8 @@ static void test_names_match_shared_lists(void)
         CHECK(strcmp(names[i], ak->targets[i]) == 0);
         CHECK(strcmp(meta.face_channel_names[i], ak->targets[i]) == 0);
     }
-    CHECK(ak->face_set == RF_FACE_ARKIT52 && ak->native_scale == 0.01f);
+    CHECK(ak->face_set == RF_FACE_ARKIT52);
+    CHECK(ak->native_scale == 0.01f);
 
     n = read_names("names/kinect2_face_shape_animations_17.txt", 0, names, 64);
     CHECK(n == 17);
@@ -741,7 +747,8 @@ static void test_legacy_face_to_arkit_and_mixamo(void)
     REQUIRE(rc == 0);
     CHECK(rf_reader_format(r) == RF_FMT_MOCAP_LEGACY);
     const rf_take_meta *meta = rf_reader_meta(r);
-    CHECK(meta->face_set == RF_FACE_KINECT17 && meta->face_channel_count == 17);
+    CHECK(meta->face_set == RF_FACE_KINECT17);
+    CHECK(meta->face_channel_count == 17);
 
     static const struct {
         const char *map;
@@ -957,7 +964,8 @@ static void test_names_and_mixed(void)
     cu.face_channel_count = 1;
     snprintf(cu.face_channel_names[0], 40, "Tail");
     m = NULL;
-    CHECK(rf_face_mapper_create(&m, &cu, "arkit", NULL, RF_FACE_FIXED) == RF_EUNSUP && !m);
+    CHECK(rf_face_mapper_create(&m, &cu, "arkit", NULL, RF_FACE_FIXED) == RF_EUNSUP);
+    CHECK(!m);
     rf_frame_dispose(&f);
 }
 

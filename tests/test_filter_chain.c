@@ -101,7 +101,8 @@ static void test_kalman_stage(void)
     /* The still joint: the steady-state filter at q 2, r (3 mm)^2 passes
      * 0.54 of the noise variance (worked out from the Riccati recursion);
      * the stage measures r itself, so allow some slack. */
-    CHECK(e_out > 0.40 * e_in && e_out < 0.68 * e_in);
+    CHECK(e_out > 0.40 * e_in);
+    CHECK(e_out < 0.68 * e_in);
     if (!(e_out > 0.40 * e_in && e_out < 0.68 * e_in))
         fprintf(stderr, "kalman stage: noise variance ratio %.3f\n", e_out / e_in);
     CHECK(ramp / 200.0 < 1e-4); /* the ramp: followed without lag */
@@ -225,9 +226,14 @@ static void test_chain_syntax(void)
     size_t n = rf_filter_list(&info);
     CHECK(n == 10);
     for (size_t i = 0; i < n; i++) {
-        CHECK(info[i].name && info[i].summary && info[i].param_count > 0);
-        for (size_t k = 0; k < info[i].param_count; k++)
-            CHECK(info[i].params[k].name && info[i].params[k].defval && info[i].params[k].help);
+        CHECK(info[i].name);
+        CHECK(info[i].summary);
+        CHECK(info[i].param_count > 0);
+        for (size_t k = 0; k < info[i].param_count; k++) {
+            CHECK(info[i].params[k].name);
+            CHECK(info[i].params[k].defval);
+            CHECK(info[i].params[k].help);
+        }
     }
 }
 
@@ -465,7 +471,8 @@ static void test_offline(void)
     CHECK(rmse < 0.5 * sqrt(lagged / (double)m)); /* no lag: a frame's shift is worse */
     CHECK(rmse_rot < 1.2);                        /* the noise was 2 degrees */
     const rf_joint *g = &take.frames[152].bodies[0].joints[4];
-    CHECK((g->flags & RF_JOINT_FILLED) && g->state == RF_TRACK_INFERRED);
+    CHECK((g->flags & RF_JOINT_FILLED));
+    CHECK(g->state == RF_TRACK_INFERRED);
     CHECK(fabs(take.frames[100].bodies[0].joints[3].pos.x -
                0.3 * sin(2 * RF_PI * 0.5 * 100 / 30.0 + 3)) < 0.01);
     rf_chain_stats st;

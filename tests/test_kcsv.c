@@ -46,16 +46,19 @@ static size_t check_take_against_file(const rf_take *take, const char *path)
         CHECK(fr->flags == RF_FRAME_BODY);
         CHECK(fr->body_count == 1);
         const rf_body *b = &fr->bodies[0];
-        CHECK(b->id == 0 && b->state == RF_TRACK_TRACKED);
-        CHECK(b->hand_state[RF_LEFT] == RF_HAND_UNKNOWN &&
-              b->hand_state[RF_RIGHT] == RF_HAND_UNKNOWN);
+        CHECK(b->id == 0);
+        CHECK(b->state == RF_TRACK_TRACKED);
+        CHECK(b->hand_state[RF_LEFT] == RF_HAND_UNKNOWN);
+        CHECK(b->hand_state[RF_RIGHT] == RF_HAND_UNKNOWN);
         for (int j = 0; j < 25; j++) {
             float v[3];
             for (int a = 0; a < 3; a++)
                 v[a] = strtof(strtok_r(NULL, ",\r", &fsave), NULL);
             long st = strtol(strtok_r(NULL, ",\r", &fsave), NULL, 10);
             const rf_joint *jt = &b->joints[j];
-            CHECK(jt->pos.x == v[0] && jt->pos.y == v[1] && jt->pos.z == v[2]);
+            CHECK(jt->pos.x == v[0]);
+            CHECK(jt->pos.y == v[1]);
+            CHECK(jt->pos.z == v[2]);
             CHECK(jt->state == st);
             CHECK(jt->flags == 0);
         }
@@ -128,10 +131,15 @@ static void test_read_fixture(void)
     /* 89810634305 - 89810293609 = 340696 ticks = 34069.6 us: rounded, not cut. */
     CHECK(take.frames[1].t_us == 34070);
     const rf_joint *j0 = &take.frames[0].bodies[0].joints[0];
-    CHECK(j0->pos.x == 0.0111604f && j0->pos.y == -0.367822f && j0->pos.z == 2.69467f);
-    CHECK(j0->state == RF_TRACK_TRACKED && j0->flags == 0);
+    CHECK(j0->pos.x == 0.0111604f);
+    CHECK(j0->pos.y == -0.367822f);
+    CHECK(j0->pos.z == 2.69467f);
+    CHECK(j0->state == RF_TRACK_TRACKED);
+    CHECK(j0->flags == 0);
     const rf_joint *thumb = &take.frames[0].bodies[0].joints[24];
-    CHECK(thumb->pos.x == 0.196068f && thumb->pos.y == -0.367801f && thumb->pos.z == 2.55712f);
+    CHECK(thumb->pos.x == 0.196068f);
+    CHECK(thumb->pos.y == -0.367801f);
+    CHECK(thumb->pos.z == 2.55712f);
     CHECK(check_take_against_file(&take, path) == 20);
     rf_take_dispose(&take);
 }
@@ -208,14 +216,19 @@ static void test_roundtrip(void)
         CHECK(strcmp(strchr(p, ','), strchr(q, ',')) == 0);
         CHECK(q[strlen(q) - 1] == ','); /* trailing comma */
     }
-    CHECK(n == 20 && !p && !q);
+    CHECK(n == 20);
+    CHECK(!p);
+    CHECK(!q);
     free(orig);
     free(mine);
 
     /* Writing what was read from our own output changes nothing. */
     REQUIRE(write_take(&b, out2, NULL) == 0);
     char *one = test_slurp(out1, NULL), *two = test_slurp(out2, NULL);
-    CHECK(one && two && strcmp(one, two) == 0);
+    CHECK(one != NULL);
+    CHECK(two != NULL);
+    if (one && two)
+        CHECK(strcmp(one, two) == 0);
     free(one);
     free(two);
     REQUIRE(rf_take_read_file(&c, out2, RF_FMT_KCSV) == 0);
@@ -271,8 +284,9 @@ static void test_body_choice(void)
     REQUIRE(rf_take_read_file(&back, path, RF_FMT_KCSV) == 0);
     REQUIRE(back.count == 3);
     CHECK(back.meta.clock_origin == 0); /* no 100 ns clock in the take: t_us * 10 */
-    CHECK(back.frames[0].t_us == 0 && back.frames[1].t_us == 33333 &&
-          back.frames[2].t_us == 4 * 33333);
+    CHECK(back.frames[0].t_us == 0);
+    CHECK(back.frames[1].t_us == 33333);
+    CHECK(back.frames[2].t_us == 4 * 33333);
     CHECK(back.frames[0].bodies[0].joints[3].pos.x == 0.001f * 3.0f);
     CHECK(back.frames[1].bodies[0].joints[3].pos.x == 1.0f + 0.001f * 3.0f);
     CHECK(back.frames[1].bodies[0].joints[3].pos.y == -0.5f);
@@ -281,7 +295,8 @@ static void test_body_choice(void)
     CHECK(back.frames[2].bodies[0].joints[3].pos.x == 0.001f * 3.0f);
     rf_take_dispose(&back);
     char *text = test_slurp(path, NULL);
-    CHECK(text && strncmp(text, "0,", 2) == 0);
+    REQUIRE(text != NULL);
+    CHECK(strncmp(text, "0,", 2) == 0);
     CHECK(strstr(text, "\n333330,"));
     free(text);
 
@@ -303,7 +318,8 @@ static void test_body_choice(void)
     opt.body = 0;
     REQUIRE(write_take(&take, path, &opt) == 0);
     text = test_slurp(path, NULL);
-    CHECK(text && strncmp(text, "5000000000,", 11) == 0);
+    REQUIRE(text != NULL);
+    CHECK(strncmp(text, "5000000000,", 11) == 0);
     CHECK(strstr(text, "\n5000333330,"));
     free(text);
     REQUIRE(rf_take_read_file(&back, path, RF_FMT_KCSV) == 0);
@@ -347,7 +363,10 @@ static void test_nonfinite_written_safely(void)
     REQUIRE(rf_take_read_file(&back, path, RF_FMT_KCSV) == 0);
     REQUIRE(back.count == 1);
     const rf_joint *j4 = &back.frames[0].bodies[0].joints[4];
-    CHECK(j4->pos.x == 0 && j4->pos.y == 0 && j4->pos.z == 0 && j4->state == 0);
+    CHECK(j4->pos.x == 0);
+    CHECK(j4->pos.y == 0);
+    CHECK(j4->pos.z == 0);
+    CHECK(j4->state == 0);
     CHECK(back.frames[0].bodies[0].joints[5].state == 0);
     CHECK(back.frames[0].bodies[0].joints[6].pos.x == 0.001f * 6.0f);
     rf_take_dispose(&back);
@@ -413,9 +432,7 @@ static void test_wide_and_joint_sets(void)
                                    "0.000000,0,-0,2,0.001,-0,2\n"
                                    "0.033333,0,-0.5,2,0.001,-0.5,2\n"
                                    "1234.567891,0,-1,2,0.001,-1,2\n";
-    CHECK(text && strcmp(text, expected) == 0);
-    if (text && strcmp(text, expected) != 0)
-        fprintf(stderr, "wide csv was:\n%s", text);
+    CHECK_EQ_STR(text, expected);
     free(text);
     rf_take_dispose(&take);
 }
@@ -438,7 +455,8 @@ static void test_locale_independent(void)
     int read_ok = rf_take_read_file(&a, path, RF_FMT_KCSV) == 0;
     int write_ok = read_ok && write_take(&a, out, NULL) == 0;
     setlocale(LC_NUMERIC, "C");
-    CHECK(read_ok && write_ok);
+    CHECK(read_ok);
+    CHECK(write_ok);
     if (!write_ok) {
         if (read_ok)
             rf_take_dispose(&a);

@@ -123,11 +123,16 @@ static void test_fixture(void)
     check_body(&take.frames[4], 300000, b2, 4);
 
     const rf_frame *f1 = &take.frames[1], *f2 = &take.frames[3];
-    CHECK(f1->flags == RF_FRAME_FACE && f2->flags == RF_FRAME_FACE);
-    CHECK(f1->body_count == 0 && f2->body_count == 0);
-    CHECK(f1->t_us == 150000 && f1->face.t_us == 150000);
-    CHECK(f2->t_us == 250000 && f2->face.t_us == 250000);
-    CHECK(f1->face.has_head && f2->face.has_head);
+    CHECK(f1->flags == RF_FRAME_FACE);
+    CHECK(f2->flags == RF_FRAME_FACE);
+    CHECK(f1->body_count == 0);
+    CHECK(f2->body_count == 0);
+    CHECK(f1->t_us == 150000);
+    CHECK(f1->face.t_us == 150000);
+    CHECK(f2->t_us == 250000);
+    CHECK(f2->face.t_us == 250000);
+    CHECK(f1->face.has_head);
+    CHECK(f2->face.has_head);
     CHECK_NEAR(f1->face.head_pos.x, 0.1, 1e-7);
     CHECK_NEAR(f1->face.head_pos.y, 0.2, 1e-7);
     CHECK_NEAR(f1->face.head_pos.z, 1.5, 1e-7);
@@ -203,7 +208,8 @@ static void test_absent_fields(void)
     for (int j = 3; j < RF_KINECT_JOINTS; j++)
         CHECK(b->bodies[0].joints[j].state == RF_TRACK_NOT_TRACKED);
     CHECK(face->flags == RF_FRAME_FACE);
-    CHECK(face->t_us == 0 && !face->face.has_head);
+    CHECK(face->t_us == 0);
+    CHECK(!face->face.has_head);
     for (int i = 0; i < 17; i++)
         CHECK(face->face.weights[i] == (float)i / 16.0f);
     rf_take_dispose(&take);
@@ -377,7 +383,8 @@ static void test_writer_roundtrip(void)
             REQUIRE(g->flags == RF_FRAME_FACE);
             const rf_frame *src = &take.frames[2 * fi + 1];
             fi++;
-            CHECK(g->t_us == src->face.t_us && g->face.t_us == src->face.t_us);
+            CHECK(g->t_us == src->face.t_us);
+            CHECK(g->face.t_us == src->face.t_us);
             CHECK(g->face.has_head == src->face.has_head);
             for (int u = 0; u < RF_KINECT_FACE_UNITS; u++)
                 CHECK(g->face.weights[u] == src->face.weights[u]);

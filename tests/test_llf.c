@@ -165,7 +165,8 @@ static void test_fixture(void)
     REQUIRE(rc == 0);
     const rf_take_meta *meta = rf_reader_meta(r);
     CHECK(rf_reader_format(r) == RF_FMT_LLF_CSV);
-    CHECK(meta->face_set == RF_FACE_ARKIT52 && meta->face_channel_count == 52);
+    CHECK(meta->face_set == RF_FACE_ARKIT52);
+    CHECK(meta->face_channel_count == 52);
     CHECK(strcmp(meta->face_channel_names[0], "eyeBlinkLeft") == 0);
     CHECK(strcmp(meta->face_channel_names[15], "jawLeft") == 0);
     CHECK(meta->joint_count >= 1);
@@ -174,7 +175,8 @@ static void test_fixture(void)
     CHECK(meta->clock_origin == llround((19 * 3600 + 34 * 60 + 53 + 57.35 / 60.0) * 1e6));
     CHECK(strstr(meta->source, "livelinkface_small.csv") != NULL);
     CHECK(strstr(meta->source, "60 fps") != NULL);
-    CHECK(strstr(meta->source, "unknown") == NULL && strstr(meta->source, "absent") == NULL);
+    CHECK(strstr(meta->source, "unknown") == NULL);
+    CHECK(strstr(meta->source, "absent") == NULL);
     REQUIRE(rf_frame_init(&f, meta->joint_count) == 0);
     int i = 0;
     while ((rc = rf_reader_next(r, &f)) > 0) {
@@ -328,7 +330,8 @@ static void test_repairs(void)
     REQUIRE(rf_reader_next(r, &f) == 1);
     CHECK(f.face.weights[51] == 0.0f);
     REQUIRE(rf_reader_next(r, &f) == 1);
-    CHECK(f.face.has_head && rf_quat_is_finite(f.face.head_rot));
+    CHECK(f.face.has_head);
+    CHECK(rf_quat_is_finite(f.face.head_rot));
     REQUIRE(rf_reader_next(r, &f) == 1);
     CHECK(f.face.weights[18] == 0.0f);
     CHECK(rf_reader_next(r, &f) == 0);

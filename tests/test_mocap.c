@@ -710,7 +710,8 @@ static void test_sigkill(void)
     kill(pid, SIGKILL);
     int status = 0;
     waitpid(pid, &status, 0);
-    CHECK(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL);
+    CHECK(WIFSIGNALED(status));
+    CHECK(WTERMSIG(status) == SIGKILL);
 
     rf_reader *r = NULL;
     rf_frame got, want;

@@ -77,7 +77,9 @@ static void check_take_against_file(const rf_take *take, const char *path)
             for (int j = 0; j < 25; j++) {
                 const rf_joint *jt = &body->joints[j];
                 float x = oracle_float(&o), y = oracle_float(&o), z = oracle_float(&o);
-                CHECK(jt->pos.x == x && jt->pos.y == y && jt->pos.z == z);
+                CHECK(jt->pos.x == x);
+                CHECK(jt->pos.y == y);
+                CHECK(jt->pos.z == z);
                 for (int k = 0; k < 4; k++)
                     oracle_float(&o); /* depth and color */
                 float qw = oracle_float(&o), qx = oracle_float(&o), qy = oracle_float(&o),
@@ -161,18 +163,25 @@ static void test_two_bodies(void)
 
     /* Hands: "72057594037931101 0 1 2 1 3 0 ..." and "... 8 0 1 1 2 0 ...". */
     const rf_body *a = &take.frames[0].bodies[0];
-    CHECK(a->hand_conf[RF_LEFT] == RF_CONF_HIGH && a->hand_state[RF_LEFT] == RF_HAND_OPEN);
-    CHECK(a->hand_conf[RF_RIGHT] == RF_CONF_HIGH && a->hand_state[RF_RIGHT] == RF_HAND_CLOSED);
+    CHECK(a->hand_conf[RF_LEFT] == RF_CONF_HIGH);
+    CHECK(a->hand_state[RF_LEFT] == RF_HAND_OPEN);
+    CHECK(a->hand_conf[RF_RIGHT] == RF_CONF_HIGH);
+    CHECK(a->hand_state[RF_RIGHT] == RF_HAND_CLOSED);
     CHECK(a->state == RF_TRACK_TRACKED);
     const rf_body *a2 = &take.frames[1].bodies[0];
-    CHECK(a2->hand_conf[RF_RIGHT] == RF_CONF_LOW && a2->hand_state[RF_RIGHT] == RF_HAND_LASSO);
+    CHECK(a2->hand_conf[RF_RIGHT] == RF_CONF_LOW);
+    CHECK(a2->hand_state[RF_RIGHT] == RF_HAND_LASSO);
     const rf_body *b = &take.frames[1].bodies[1];
-    CHECK(b->hand_conf[RF_LEFT] == RF_CONF_LOW && b->hand_state[RF_LEFT] == RF_HAND_NOT_TRACKED);
-    CHECK(b->hand_conf[RF_RIGHT] == RF_CONF_HIGH && b->hand_state[RF_RIGHT] == RF_HAND_OPEN);
+    CHECK(b->hand_conf[RF_LEFT] == RF_CONF_LOW);
+    CHECK(b->hand_state[RF_LEFT] == RF_HAND_NOT_TRACKED);
+    CHECK(b->hand_conf[RF_RIGHT] == RF_CONF_HIGH);
+    CHECK(b->hand_state[RF_RIGHT] == RF_HAND_OPEN);
 
     /* Positions as written; the quaternion W first in the file. */
     const rf_joint *j0 = &a->joints[0];
-    CHECK(j0->pos.x == -0.3978433f && j0->pos.y == -0.2945818f && j0->pos.z == 3.195177f);
+    CHECK(j0->pos.x == -0.3978433f);
+    CHECK(j0->pos.y == -0.2945818f);
+    CHECK(j0->pos.z == 3.195177f);
     CHECK(j0->state == RF_TRACK_TRACKED);
     CHECK(j0->flags == RF_JOINT_HAS_ROT);
     CHECK_NEAR(j0->rot.w, 0.9680657, 1e-6);
@@ -180,7 +189,9 @@ static void test_two_bodies(void)
     CHECK_NEAR(j0->rot.y, -0.2416674, 1e-6);
     CHECK_NEAR(j0->rot.z, -0.04535716, 1e-6);
     const rf_joint *b0 = &b->joints[0];
-    CHECK(b0->pos.x == 0.5457146f && b0->pos.y == -0.296499f && b0->pos.z == 3.202485f);
+    CHECK(b0->pos.x == 0.5457146f);
+    CHECK(b0->pos.y == -0.296499f);
+    CHECK(b0->pos.z == 3.202485f);
     CHECK_NEAR(b0->rot.w, 0.9497814, 1e-6);
     CHECK_NEAR(b0->rot.x, 0.2411239, 1e-6);
     CHECK_NEAR(b0->rot.y, 0.1981219, 1e-6);
@@ -197,8 +208,12 @@ static void test_two_bodies(void)
             for (int j = 0; j < 25; j++) {
                 const rf_joint *jt = &take.frames[f].bodies[i].joints[j];
                 CHECK(!!(jt->flags & RF_JOINT_HAS_ROT) == !is_leaf(j));
-                if (is_leaf(j))
-                    CHECK(jt->rot.x == 0 && jt->rot.y == 0 && jt->rot.z == 0 && jt->rot.w == 1);
+                if (is_leaf(j)) {
+                    CHECK(jt->rot.x == 0);
+                    CHECK(jt->rot.y == 0);
+                    CHECK(jt->rot.z == 0);
+                    CHECK(jt->rot.w == 1);
+                }
             }
 
     check_take_against_file(&take, path);
@@ -244,11 +259,14 @@ static void test_one_body(void)
     const rf_body *b = &take.frames[2].bodies[0];
     CHECK(b->id == 72057594037928000ull);
     CHECK(b->state == RF_TRACK_INFERRED);
-    CHECK(b->hand_conf[RF_LEFT] == RF_CONF_LOW && b->hand_state[RF_LEFT] == RF_HAND_OPEN);
-    CHECK(b->hand_conf[RF_RIGHT] == RF_CONF_HIGH && b->hand_state[RF_RIGHT] == RF_HAND_LASSO);
+    CHECK(b->hand_conf[RF_LEFT] == RF_CONF_LOW);
+    CHECK(b->hand_state[RF_LEFT] == RF_HAND_OPEN);
+    CHECK(b->hand_conf[RF_RIGHT] == RF_CONF_HIGH);
+    CHECK(b->hand_state[RF_RIGHT] == RF_HAND_LASSO);
     CHECK(b->joints[0].state == RF_TRACK_INFERRED);
-    CHECK(b->joints[0].pos.x == 0.01485463f && b->joints[0].pos.y == -0.2991301f &&
-          b->joints[0].pos.z == 3.191775f);
+    CHECK(b->joints[0].pos.x == 0.01485463f);
+    CHECK(b->joints[0].pos.y == -0.2991301f);
+    CHECK(b->joints[0].pos.z == 3.191775f);
     CHECK_NEAR(b->joints[0].rot.w, -0.9977907, 1e-6);
     CHECK_NEAR(b->joints[0].rot.x, -0.05927343, 1e-6);
     check_take_against_file(&take, path);

@@ -30,9 +30,11 @@ static void test_same_as_solve_live(void)
     CHECK_OK(rf_solve_live_create(&ls, meta, "mecanim", NULL));
     rf_pose_arrays *pa = NULL;
     CHECK_OK(rf_pose_arrays_create(&pa, "mecanim", 0, 0));
-    REQUIRE(ls != NULL && pa != NULL);
+    REQUIRE(ls != NULL);
+    REQUIRE(pa != NULL);
     size_t k = rf_pose_arrays_bones(pa);
-    CHECK(k > 50 && k <= RF_MAX_JOINTS);
+    CHECK(k > 50);
+    CHECK(k <= RF_MAX_JOINTS);
     CHECK_EQ_STR(rf_pose_arrays_name(pa, 0), "Hips");
     CHECK(rf_pose_arrays_name(pa, k) == NULL);
     static float pos[RF_MAX_BODIES][RF_KINECT_JOINTS][3];
@@ -69,7 +71,8 @@ static void test_same_as_solve_live(void)
                      fabs(local[i][0] - want.local[i].x) + fabs(local[i][1] - want.local[i].y) +
                          fabs(local[i][2] - want.local[i].z) + fabs(local[i][3] - want.local[i].w));
     }
-    CHECK(frames > 100 && posed == frames);
+    CHECK(frames > 100);
+    CHECK(posed == frames);
     CHECK(worst < 1e-6);
     printf("     %d frames, %d poses, largest difference %.3g\n", frames, posed, worst);
     /* The settled rig is the solver's. */
@@ -94,7 +97,8 @@ static void test_same_as_solve_live(void)
 static void test_bad_arguments(void)
 {
     rf_pose_arrays *pa = NULL;
-    CHECK(rf_pose_arrays_create(&pa, "nosuch", 0, 1) == RF_EINVAL && pa == NULL);
+    CHECK(rf_pose_arrays_create(&pa, "nosuch", 0, 1) == RF_EINVAL);
+    CHECK(pa == NULL);
     CHECK_OK(rf_pose_arrays_create(&pa, "kinect", 1, 1));
     REQUIRE(pa != NULL);
     float root[3] = {0}, local[RF_MAX_JOINTS][4];

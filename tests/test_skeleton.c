@@ -27,7 +27,8 @@ static void test_tables(void)
         CHECK(rig.bones[0].joint == RF_KJ_SPINE_BASE);
         for (size_t i = 1; i < rig.count; i++) {
             const rf_rig_bone *b = &rig.bones[i];
-            CHECK(b->parent >= 0 && b->parent < (int)i);
+            CHECK(b->parent >= 0);
+            CHECK(b->parent < (int)i);
             CHECK(!rig.bones[b->parent].end_site);
             CHECK(rf_rig_find(&rig, b->name) == (int)i);
             if (!b->end_site && b->parent >= 0 && b->tail >= 0)
@@ -42,7 +43,8 @@ static void test_tables(void)
         }
     }
     CHECK(rf_rig_init(&(rf_rig){0}, "robot") == RF_EINVAL);
-    CHECK(rf_rig_is_builtin("mixamo") && !rf_rig_is_builtin("custom"));
+    CHECK(rf_rig_is_builtin("mixamo"));
+    CHECK(!rf_rig_is_builtin("custom"));
 }
 
 static void test_kinect_rig(void)
@@ -91,7 +93,8 @@ static void test_mecanim_mixamo_names(void)
     CHECK(rf_mecanim_bone_index("LeftLittleDistal") == 38);
     CHECK(rf_mecanim_bone_index("RightLittleDistal") == 53);
     CHECK(rf_mecanim_bone_index("UpperChest") == 54);
-    CHECK(rf_mecanim_bone_name(55) == NULL && rf_mecanim_bone_index("Tail") == -1);
+    CHECK(rf_mecanim_bone_name(55) == NULL);
+    CHECK(rf_mecanim_bone_index("Tail") == -1);
     for (size_t i = 0; i < mx.count; i++)
         CHECK(strncmp(mx.bones[i].name, "mixamorig:", 10) == 0);
     static const char *const mixamo[] = {
@@ -175,11 +178,14 @@ static void test_tpose(void)
                 CHECK(rf_vec3_distance(p[b], tpl[k]) < 1e-6f);
         }
         /* Left at +X, arms level, legs straight down, feet forward. */
-        CHECK(tpl[RF_KJ_HAND_LEFT].x > 0.5f && tpl[RF_KJ_HAND_RIGHT].x < -0.5f);
+        CHECK(tpl[RF_KJ_HAND_LEFT].x > 0.5f);
+        CHECK(tpl[RF_KJ_HAND_RIGHT].x < -0.5f);
         CHECK_NEAR(tpl[RF_KJ_WRIST_LEFT].y, tpl[RF_KJ_SHOULDER_LEFT].y, 1e-6);
         CHECK_NEAR(tpl[RF_KJ_ANKLE_LEFT].x, tpl[RF_KJ_HIP_LEFT].x, 1e-6);
-        CHECK(tpl[RF_KJ_FOOT_LEFT].z > 0.05f && tpl[RF_KJ_THUMB_RIGHT].z > 0.01f);
-        CHECK(tpl[RF_KJ_HEAD].y > tpl[RF_KJ_NECK].y && tpl[RF_KJ_NECK].y > 0.5f);
+        CHECK(tpl[RF_KJ_FOOT_LEFT].z > 0.05f);
+        CHECK(tpl[RF_KJ_THUMB_RIGHT].z > 0.01f);
+        CHECK(tpl[RF_KJ_HEAD].y > tpl[RF_KJ_NECK].y);
+        CHECK(tpl[RF_KJ_NECK].y > 0.5f);
         /* Left and right are mirror images. */
         for (size_t i = 0; i < rig.count; i++) {
             const char *at = strstr(rig.bones[i].name, "Left");
@@ -285,10 +291,13 @@ static void test_from_meta(void)
     REQUIRE(end > 0);
     REQUIRE(leg > 0);
     REQUIRE(leg_end > 0);
-    CHECK(rig.bones[end].end_site && rig.bones[end].parent == spine);
-    CHECK(rig.bones[leg_end].end_site && rig.bones[leg_end].parent == leg);
+    CHECK(rig.bones[end].end_site);
+    CHECK(rig.bones[end].parent == spine);
+    CHECK(rig.bones[leg_end].end_site);
+    CHECK(rig.bones[leg_end].parent == leg);
     CHECK(rig.bones[spine].tail == -1); /* two children: spine_End and arm */
-    CHECK(rig.bones[leg].joint == 0 && rig.bones[leg].tail == -1);
+    CHECK(rig.bones[leg].joint == 0);
+    CHECK(rig.bones[leg].tail == -1);
     CHECK(rig.bones[0].tail == -1); /* hips has two children */
     CHECK(rig.count == 7);
     CHECK(rf_rig_fit(&rig, NULL, 1.0f) == RF_EINVAL);

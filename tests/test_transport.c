@@ -45,7 +45,8 @@ static void test_addresses(void)
     CHECK(!rf_addr_is_local(&a));
     CHECK(rf_addr_parse(&a, "tcp:192.0.2.1:80") == 0);
     CHECK(!rf_addr_is_local(&a));
-    CHECK(rf_addr_parse(&a, NULL) == 0 && a.kind == RF_ADDR_UNIX);
+    CHECK(rf_addr_parse(&a, NULL) == 0);
+    CHECK(a.kind == RF_ADDR_UNIX);
     CHECK(rf_addr_parse(&a, "") == 0);
     CHECK(a.kind == RF_ADDR_UNIX);
     CHECK(rf_addr_parse(&a, "udp:1") == RF_EINVAL);
@@ -216,7 +217,8 @@ static void test_server_client(void)
     CHECK(rc == 0);
     if (rc == 0) {
         const rf_take_meta *m = rf_client_meta(c);
-        CHECK(m->joint_count == RF_KINECT_JOINTS && m->joint_set == RF_JOINTS_KINECT2);
+        CHECK(m->joint_count == RF_KINECT_JOINTS);
+        CHECK(m->joint_set == RF_JOINTS_KINECT2);
         CHECK(m->face_channel_count == RF_KINECT_FACE_UNITS);
         CHECK(rf_client_server_hello(c)->version == RF_PROTOCOL_VERSION);
         uint64_t frames = 0, last = 0;
@@ -235,7 +237,8 @@ static void test_server_client(void)
         }
         CHECK(rc == RF_ECLOSED);
         CHECK(frames == 45);
-        CHECK(order && started);
+        CHECK(order);
+        CHECK(started);
         rf_client_stats st;
         rf_client_stats_get(c, &st);
         CHECK(st.gaps == 0);

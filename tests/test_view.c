@@ -135,7 +135,8 @@ static void check_mouth_change(pixel_diff d)
     CHECK(d.changed > 100);
     if (d.changed) {
         CHECK(labs(d.sx / d.changed - W / 2) < W / 12);
-        CHECK(d.sy / d.changed > H / 2 && d.sy / d.changed < H * 4 / 5);
+        CHECK(d.sy / d.changed > H / 2);
+        CHECK(d.sy / d.changed < H * 4 / 5);
     }
     CHECK(d.upper == 0);
 }
@@ -273,7 +274,8 @@ static void face_set(const char *avatar, int mixed)
         aa = strcmp(m.face_channel_names[i], "aa") == 0 ? (int)i : aa;
         blink = strcmp(m.face_channel_names[i], "blink") == 0 ? (int)i : blink;
     }
-    REQUIRE(aa >= 0 && blink >= 0);
+    REQUIRE(aa >= 0);
+    REQUIRE(blink >= 0);
     REQUIRE(view_open(&v, 1, avatar, "face") == 0);
     make_frame(&test_frame, POSE_T, 0.0f);
     CHECK(rf_view_set_frame(v, &m, &test_frame) == 0);
@@ -292,8 +294,10 @@ static void face_set(const char *avatar, int mixed)
     /* The drawn figure's lids show from the front; the mannequin's closed
      * eyes (both at once) change no pixel at this size, so only the mouth
      * is checked there. */
-    if (avatar)
-        CHECK(d.changed > 20 && d.upper > 0);
+    if (avatar) {
+        CHECK(d.changed > 20);
+        CHECK(d.upper > 0);
+    }
     test_frame.face.weights[blink] = 0.0f;
     CHECK(rf_view_set_frame(v, &m, &test_frame) == 0);
     CHECK(rf_view_render(v, test_px[3]) == 0);
@@ -394,7 +398,8 @@ static void viseme_mouth(const char *avatar)
     pixel_diff aa = image_diff(vis_px[0], vis_px[2]);
     printf("  %s: AA changes %ld mouth pixels\n", avatar ? avatar : "mannequin", aa.changed);
     check_mouth_change(aa);
-    CHECK(!same_image(vis_px[1], vis_px[0]) && !same_image(vis_px[1], vis_px[2]));
+    CHECK(!same_image(vis_px[1], vis_px[0]));
+    CHECK(!same_image(vis_px[1], vis_px[2]));
     render_at(v, t0 + 60 * MS, vis_px[1]); /* eased in by 50 ms */
     CHECK(same_image(vis_px[1], vis_px[2]));
     /* Another AA at 200 ms holds it open past the first one's 300 ms. */
@@ -403,7 +408,8 @@ static void viseme_mouth(const char *avatar)
     CHECK(same_image(vis_px[1], vis_px[2]));
     /* 260 ms after it, closing; 300 ms after it, at rest. */
     render_at(v, t0 + 460 * MS, vis_px[1]);
-    CHECK(!same_image(vis_px[1], vis_px[0]) && !same_image(vis_px[1], vis_px[2]));
+    CHECK(!same_image(vis_px[1], vis_px[0]));
+    CHECK(!same_image(vis_px[1], vis_px[2]));
     render_at(v, t0 + 500 * MS, vis_px[1]);
     CHECK(same_image(vis_px[1], vis_px[0]));
     /* p/b/m and f/v keep the mouth about shut: a small part of AA's change. */
@@ -640,7 +646,8 @@ static void test_png(void)
     CHECK(be32(f + 8) == 13);
     CHECK(memcmp(f + 12, "IHDR", 4) == 0);
     CHECK(be32(f + 16) == PW);
-    CHECK(be32(f + 20) == PH && f[24] == 8);
+    CHECK(be32(f + 20) == PH);
+    CHECK(f[24] == 8);
     CHECK(f[25] == 2);
     CHECK(be32(f + 29) == (uint32_t)crc32(crc32(0, NULL, 0), f + 12, 17));
     uint32_t zlen = be32(f + 33);
@@ -690,8 +697,13 @@ static void test_y4m(void)
     CHECK(len == hl + 2 * fl);
     CHECK(strncmp(f, head, hl) == 0);
     const uint8_t *p = (const uint8_t *)f + hl + 6;
-    CHECK(p[0] == 16 && p[1] == 16 && p[2] == 235 && p[4] == 235); /* Y */
-    CHECK(p[8] == 128 && p[9] == 128 && p[10] == 128);             /* grey: U */
+    CHECK(p[0] == 16);
+    CHECK(p[1] == 16);
+    CHECK(p[2] == 235);
+    CHECK(p[4] == 235); /* Y */
+    CHECK(p[8] == 128);
+    CHECK(p[9] == 128);
+    CHECK(p[10] == 128); /* grey: U */
     free(f);
     CHECK(rf_view_y4m_open(&y, path, 0, 2, 25) == RF_EINVAL);
 }
@@ -802,7 +814,8 @@ static void test_live(void)
     CHECK(strncmp(f, "YUV4MPEG2 W320 H180", 19) == 0);
     free(f);
     f = test_slurp(last, &len);
-    CHECK(f && len > 8);
+    CHECK(f);
+    CHECK(len > 8);
     CHECK(memcmp(f, "\x89PNG", 4) == 0);
     free(f);
     /* No server: a clear error, not a hang. */

@@ -107,13 +107,17 @@ static void test_viseme_table(void)
         if (k != 1 || out[0] != one[i].v)
             fprintf(stderr, "phoneme %s -> %d (%d visemes), expected %d\n", one[i].ph, out[0], k,
                     one[i].v);
-        CHECK(k >= 1 && out[0] == one[i].v);
+        CHECK(k >= 1);
+        CHECK(out[0] == one[i].v);
     }
-    CHECK(rf_speech_phoneme_visemes("A@", out) == 2 && out[0] == 2);
+    CHECK(rf_speech_phoneme_visemes("A@", out) == 2);
+    CHECK(out[0] == 2);
     CHECK(out[1] == 13);
-    CHECK(rf_speech_phoneme_visemes("aI@", out) == 2 && out[0] == 11);
+    CHECK(rf_speech_phoneme_visemes("aI@", out) == 2);
+    CHECK(out[0] == 11);
     CHECK(out[1] == 5);
-    CHECK(rf_speech_phoneme_visemes("@L", out) == 2 && out[0] == 1);
+    CHECK(rf_speech_phoneme_visemes("@L", out) == 2);
+    CHECK(out[0] == 1);
     CHECK(out[1] == 14);
     CHECK(rf_speech_phoneme_visemes(";", out) == 0);
     CHECK(rf_speech_phoneme_visemes("Q#", out) == 0);
@@ -146,7 +150,8 @@ static void check_timing(const rf_speech_result *r)
     double end = (double)r->count / r->rate;
     CHECK(r->viseme_count > 0);
     for (size_t i = 0; i < r->viseme_count; i++) {
-        CHECK(r->visemes[i].viseme >= 0 && r->visemes[i].viseme < RF_VISEME_COUNT);
+        CHECK(r->visemes[i].viseme >= 0);
+        CHECK(r->visemes[i].viseme < RF_VISEME_COUNT);
         CHECK(r->visemes[i].duration_s >= 0.0);
         CHECK(r->visemes[i].time_s <= end + 1e-9);
         if (i > 0)
@@ -168,8 +173,10 @@ static void test_say_map(void)
     printf("    \"map\": %s\n", text);
     /* m -> 21, a -> 1 (or 2), p -> 21, in that order and nothing else. */
     CHECK(n == 3);
-    CHECK(n >= 3 && ids[0] == 21);
-    CHECK((ids[1] == 1 || ids[1] == 2) && ids[2] == 21);
+    CHECK(n >= 3);
+    CHECK(ids[0] == 21);
+    CHECK((ids[1] == 1 || ids[1] == 2));
+    CHECK(ids[2] == 21);
     CHECK(r.visemes[r.viseme_count - 1].viseme == RF_VISEME_SILENCE);
     check_timing(&r);
     rf_speech_result_dispose(&r);
@@ -581,7 +588,8 @@ static void test_speech_restart(void)
         rf_speech_result r;
         REQUIRE(rf_speech_create(&s, NULL) == 0);
         CHECK(rf_speech_synth(s, "body", &r) == 0);
-        CHECK(r.viseme_count > 2 && r.visemes[0].viseme == RF_VISEME_P_B_M);
+        CHECK(r.viseme_count > 2);
+        CHECK(r.visemes[0].viseme == RF_VISEME_P_B_M);
         rf_speech_result_dispose(&r);
         rf_speech_free(s);
     }
