@@ -52,4 +52,12 @@ if [ -f "$lib" ]; then
     fi
 fi
 [ $fail = 0 ] && echo "ok   every public header compiles alone in C11 and C++17"
+# The version comes from project(VERSION) through version.h: no source
+# writes it out (the live Hello, .mocap headers and --version use it).
+lit=$(grep -rnE '"(reflecta )?[0-9]+\.[0-9]+\.[0-9]+"' "$src/src" --include='*.c' --include='*.h' || true)
+if [ -n "$lit" ]; then
+    echo "FAIL a version written out instead of RF_VERSION_STRING:"; echo "$lit" | head -5; fail=1
+else
+    echo "ok   no source writes the version out (RF_VERSION_STRING)"
+fi
 exit $fail

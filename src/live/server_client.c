@@ -21,6 +21,7 @@
 #include "reflecta/protocol.h"
 #include "reflecta/server.h"
 #include "reflecta/transport.h"
+#include "reflecta/version.h"
 #include "reflecta/sys/error.h"
 
 #include "server_impl.h"
@@ -288,7 +289,7 @@ void rf__server_make_hello(rf_server *s)
 {
     rf_message m;
     rf_message_init(&m, RF_MSG_HELLO);
-    snprintf(m.hello.software, sizeof m.hello.software, "reflecta 0.1.0");
+    snprintf(m.hello.software, sizeof m.hello.software, "reflecta " RF_VERSION_STRING);
     snprintf(m.hello.source, sizeof m.hello.source, "%s", s->meta.source);
     m.hello.has_meta = 1;
     m.hello.meta = s->meta;
