@@ -144,7 +144,7 @@ int cmd_voice_test(int argc, char **argv)
 {
     const char *file = NULL, *device = NULL;
     double seconds = 0, threshold = 0.5;
-    int json = 0, all = 0;
+    int json = 0, all = 0, grammar = 0;
     rf_voice_options opt;
     rf_voice_options_init(&opt);
     cli_args p;
@@ -187,9 +187,13 @@ int cmd_voice_test(int argc, char **argv)
             opt.verbose = 1;
             break;
         case OPT_GRAMMAR:
-            fputs(rf_voice_grammar(), stdout);
-            return CLI_OK;
+            grammar = 1; /* after every argument is checked */
+            break;
         }
+    }
+    if (grammar) {
+        fputs(rf_voice_grammar(), stdout);
+        return CLI_OK;
     }
     if (!file && !rf_voice_mic_available()) {
         fprintf(stderr, "reflecta voice-test: microphone capture unavailable: this build has "
