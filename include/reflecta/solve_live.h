@@ -12,11 +12,11 @@
  *     describes; they are re-estimated at 1, 2, 4, ... samples and then
  *     held, so bone lengths settle within the first seconds and stay fixed
  *     afterwards, and
- *   - a window of the last samples (0.5 s), solved with that rest pose on
+ *   - a window of the last samples (1/3 s), solved with that rest pose on
  *     every new frame; the newest sample's pose is the output. The solve's
  *     holds then only look back (an untracked bone keeps its last good
  *     rotation, flagged RF_JOINT_FILLED), and its twist and spin guards
- *     see half a second of context. The fit of solve.h refines only the
+ *     see a third of a second of context. The fit of solve.h refines only the
  *     newest sample, warm-started from the last output, so a live pose
  *     is the whole-take fit's one frame at a time (on the shared captures
  *     its FK error is within 0.15 cm of the whole take's).

@@ -9,7 +9,7 @@
 
 The solve of ``reflecta serve --vmc-out`` (reflecta/solve_live.h through
 reflecta/pose_arrays.h): the rest pose estimated from the first 5 s and then
-held, a 0.5 s window solved on every frame, the feet held on the floor with
+held, a 1/3 s window solved on every frame, the feet held on the floor with
 ``foot_lock``. Poses are in the export frame (+Y up, metres, facing +Z), the
 root where the sensor saw the performer (no standard space). Bone lengths
 settle in the first seconds: ``rig()`` gives the current ones.

@@ -385,10 +385,15 @@ static void solve_finger(solver *sv, int b)
     rf_vec3 axis = rf_vec3_normalize(rf_vec3_cross(dir, rf_vec3_make(0, -1, 0)));
     int f = bone->finger - 1, ph = bone->phalanx < 3 ? bone->phalanx : 2;
     int side = bone->side == RF_RIGHT ? 1 : 0;
+    float last = NAN;
+    rf_quat q = rf_quat_identity();
     for (size_t i = 0; i < sv->n; i++) {
         float c = sv->curl[i * 10 + (size_t)side * 5 + (size_t)f];
         float deg = curl_open[f][ph] + c * (curl_closed[f][ph] - curl_open[f][ph]);
-        sv->local[AT(sv, i, b)] = rf_quat_from_axis_angle(axis, deg * SOLVE_PI / 180.0f);
+        if (deg != last) /* curls hold between hand-state changes */
+            q = rf_quat_from_axis_angle(axis, deg * SOLVE_PI / 180.0f);
+        last = deg;
+        sv->local[AT(sv, i, b)] = q;
         sv->valid[i] = 1;
     }
 }
@@ -1023,11 +1028,9 @@ int rf__solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const 
             if (s.j[f * s.jc + (size_t)k].state == RF_TRACK_TRACKED)
                 sv.tracked[f] |= 1u << k;
     }
-    for (int k = 0; kinect && k < RF_KJ_COUNT; k++)
-        for (int j = 0; j < RF_KJ_COUNT; j++)
-            for (int a = rf_kinect_joint_parent(j); a >= 0; a = rf_kinect_joint_parent(a))
-                if (a == k)
-                    sv.below[k] |= 1u << j;
+    for (int j = 0; kinect && j < RF_KJ_COUNT; j++)
+        for (int a = rf_kinect_joint_parent(j); a >= 0; a = rf_kinect_joint_parent(a))
+            sv.below[a] |= 1u << j;
     fill_root(&sv, m.rig.bones[0].joint);
 
     for (size_t b = 0; b < bc; b++) {
@@ -1066,11 +1069,11 @@ int rf__solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const 
     for (size_t i = 0; i < n * bc; i++)
         m.flags[i] &= (uint8_t) ~(RF__POSE_HELD | RF__POSE_FREE);
     *out = m;
-    memset(&m, 0, sizeof m);
 done:
     solver_free(&sv);
     rf__samples_free(&s);
-    rf_motion_dispose(&m);
+    if (err < 0) /* on success *out owns m's arrays */
+        rf_motion_dispose(&m);
     return err;
 }
 

@@ -207,12 +207,12 @@ static void fit_fk(const rf__fit_model *fm, const rf_pose *pose, rf_vec3 *pos, r
     }
 }
 
-/* Adds w * m to the 3x3 block at rows r, columns c (transposed: m^T). */
-static void add_block(double *h, int stride, int r, int c, const double m[9], double w, int tr)
+/* Adds w * m to the 3x3 block at rows r, columns c. */
+static void add_block(double *h, int stride, int r, int c, const double m[9], double w)
 {
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++)
-            h[(r + i) * stride + c + j] += w * (tr ? m[j * 3 + i] : m[i * 3 + j]);
+            h[(r + i) * stride + c + j] += w * m[i * 3 + j];
 }
 
 /* The Cauchy loss of a joint e metres off, and its IRLS weight. */
@@ -352,8 +352,10 @@ double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *targe
         fit_fk(fm, pose, pos, wrot);
         cost = 0.0;
         int used = 0;
+        /* Only h's lower triangle is built: tree_cholesky_solve reads no
+         * other entry. */
         for (int i = 0; i < dim; i++) {
-            memset(&h[i * S], 0, (size_t)dim * sizeof h[0]);
+            memset(&h[i * S], 0, (size_t)(i + 1) * sizeof h[0]);
             g[i] = 0.0;
         }
         for (int i = 0; i < fm->nt; i++) {
@@ -405,8 +407,7 @@ double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *targe
                 g[ra + 1] += w * (ua[2] * r[0] - ua[0] * r[2]);
                 g[ra + 2] += w * (ua[0] * r[1] - ua[1] * r[0]);
                 double tj[9] = {0, ua[2], -ua[1], -ua[2], 0, ua[0], ua[1], -ua[0], 0};
-                add_block(h, S, T, ra, tj, w, 0);
-                add_block(h, S, ra, T, tj, w, 1);
+                add_block(h, S, T, ra, tj, w);
                 if (wd != 0.0) {
                     const double *ca = cd[a];
                     for (int c = 0; c < 3; c++)
@@ -415,17 +416,17 @@ double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *targe
                     for (int x = 0; x < 3; x++)
                         for (int y = 0; y < 3; y++)
                             m1[x * 3 + y] = d[x] * ca[y];
-                    add_block(h, S, T, ra, m1, wd, 0);
-                    add_block(h, S, ra, T, m1, wd, 1);
-                    for (int b = 0; b < na; b++) {
+                    add_block(h, S, T, ra, m1, wd);
+                    for (int b = 0; b <= a; b++) {
                         double m2[9];
                         for (int x = 0; x < 3; x++)
                             for (int y = 0; y < 3; y++)
                                 m2[x * 3 + y] = ca[x] * cd[b][y];
-                        add_block(h, S, ra, row[b], m2, wd, 0);
+                        add_block(h, S, ra, row[b], m2, wd);
                     }
                 }
-                for (int b = 0; b < na; b++) {
+                /* Ancestors come nearest first: row[b] <= row[a] for b <= a. */
+                for (int b = 0; b <= a; b++) {
                     const double *vb = u[b];
                     /* J_a^T J_b = (u.v) I - v u^T. */
                     double uv = ua[0] * vb[0] + ua[1] * vb[1] + ua[2] * vb[2];
@@ -433,7 +434,7 @@ double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *targe
                     for (int x = 0; x < 3; x++)
                         for (int y = 0; y < 3; y++)
                             m[x * 3 + y] = (x == y ? uv : 0.0) - vb[x] * ua[y];
-                    add_block(h, S, ra, row[b], m, w, 0);
+                    add_block(h, S, ra, row[b], m, w);
                 }
             }
         }
@@ -488,7 +489,7 @@ double rf__fit_pose(const rf__fit_model *fm, rf_pose *pose, const rf_vec3 *targe
                 for (int c = 0; c < 3; c++)
                     g[rows[x] + c] += FIT_LEG_W * r * j3[c];
                 for (int y = 0; y < nr; y++)
-                    for (int c = 0; c < 3; c++)
+                    for (int c = 0; c < 3 && rows[y] <= rows[x]; c++)
                         for (int e = 0; e < 3; e++)
                             h[(rows[x] + c) * S + rows[y] + e] += FIT_LEG_W * j3[c] * j3[e];
             }

@@ -14,7 +14,7 @@
 #include "reflecta/sys/error.h"
 #include "solve_priv.h"
 
-#define LIVE_WINDOW  15      /* samples solved per frame: 0.5 s at 30 fps */
+#define LIVE_WINDOW  10      /* samples solved per frame: 1/3 s at 30 fps */
 #define LIVE_HISTORY 150     /* samples the rest pose is estimated from: 5 s */
 #define LIVE_GAP_US  1000000 /* a longer gap starts the window over */
 
