@@ -34,6 +34,11 @@ With plain python3, our own reading of the same file:
     python3 blender_gltf_fk.py weightkeys REDUCED.glb ALL.glb
         The face's weights channel of REDUCED has fewer keys than ALL's.
 
+    python3 blender_gltf_fk.py sizes REDUCED.glb ALL.glb MIN_ANIM MIN_FILE
+        The animation data of REDUCED against ALL's (--keys all) stored
+        as one float accessor a channel (the writer before issue 17), and
+        the whole files, as ratios of at least MIN_ANIM and MIN_FILE.
+
     python3 blender_gltf_fk.py keys ALL.bodyN.bl REDUCED.bodyN.bl MM DEG
         Blender's FK of a file with reduced keys against the same take's
         file of every key (--keys all): every bone's head within MM
@@ -155,9 +160,12 @@ def accessor(doc, binary, index):
     acc = doc["accessors"][index]
     view = doc["bufferViews"][acc["bufferView"]]
     comps = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}[acc["type"]]
-    fmt = {5126: "f", 5123: "H", 5125: "I", 5121: "B"}[acc["componentType"]]
+    fmt = {5126: "f", 5122: "h", 5123: "H", 5125: "I", 5121: "B"}[acc["componentType"]]
     off = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
     vals = struct.unpack_from("<%d%s" % (acc["count"] * comps, fmt), binary, off)
+    if acc.get("normalized"):  # glTF's rule: max(c / (2^(bits-1) - 1), -1), unsigned c / max
+        scale = {5121: 255.0, 5122: 32767.0, 5123: 65535.0}[acc["componentType"]]
+        vals = [max(v / scale, -1.0) for v in vals]
     return [vals[i * comps:(i + 1) * comps] for i in range(acc["count"])]
 
 
@@ -333,13 +341,50 @@ def keys(args):
     return 0 if ok else 1
 
 
+def anim_bytes(path):
+    """The animation data of a glTF: the bytes of the accessors its
+    samplers use, each counted once; and the same with every sampler's
+    output counted for itself, in floats (one accessor a channel, as
+    Reflecta's writer stored every key before issue 17)."""
+    doc, _ = read_gltf(path)
+    size = {5120: 1, 5121: 1, 5122: 2, 5123: 2, 5125: 4, 5126: 4}
+    comps = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}
+
+    def nbytes(i, float_only=False):
+        a = doc["accessors"][i]
+        return a["count"] * comps[a["type"]] * (4 if float_only else size[a["componentType"]])
+    samplers = [s for a in doc.get("animations", []) for s in a["samplers"]]
+    used = {s["input"] for s in samplers} | {s["output"] for s in samplers}
+    floats = sum(nbytes(i) for i in {s["input"] for s in samplers}) + \
+        sum(nbytes(s["output"], True) for s in samplers)
+    return sum(nbytes(i) for i in used), floats
+
+
+def sizes(args):
+    """Issue 17's figures: REDUCED.glb against ALL.glb (--keys all) as
+    ratios: the animation data against ALL's stored as every key in
+    floats, and the whole file; each at least its minimum."""
+    red, full, min_anim, min_file = args[0], args[1], float(args[2]), float(args[3])
+    import os
+    red_anim, _ = anim_bytes(red)
+    _, full_anim = anim_bytes(full)
+    ra, rf = full_anim / red_anim, os.path.getsize(full) / os.path.getsize(red)
+    ok = ra >= min_anim and rf >= min_file
+    print("%s %-28s animation data %d bytes against every key %d: %.1fx (at least %g); "
+          "file %d against %d bytes: %.1fx (at least %g)" %
+          ("ok  " if ok else "FAIL", red.split("/")[-1], red_anim, full_anim, ra, min_anim,
+           os.path.getsize(red), os.path.getsize(full), rf, min_file))
+    return 0 if ok else 1
+
+
 def main(argv):
     argv = argv[argv.index("--") + 1:] if "--" in argv else argv[1:]
     cmd, args = argv[0], argv[1:]
     if cmd == "dump":
         blender_dump(args[0])
         return 0
-    return {"fk": gltf_fk, "shapes": shapes, "keys": keys, "weightkeys": weightkeys}[cmd](args)
+    return {"fk": gltf_fk, "shapes": shapes, "keys": keys, "weightkeys": weightkeys,
+            "sizes": sizes}[cmd](args)
 
 
 if __name__ == "__main__":

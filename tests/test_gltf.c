@@ -235,10 +235,13 @@ static const uint8_t *acc_data(const doc *d, int a, size_t *count, int *comps)
                                          : 0;
     *count = (size_t)num(acc, "count");
     size_t off = (size_t)num(view, "byteOffset"), len = (size_t)num(view, "byteLength");
+    int ao = num(acc, "byteOffset"); /* accessors share views */
+    size_t aoff = ao > 0 ? (size_t)ao : 0;
     size_t size = num(acc, "componentType") == 5126 ? 4 : 2;
-    if (*comps == 0 || off + len > d->bin_len || *count * (size_t)*comps * size > len)
+    if (*comps == 0 || off + len > d->bin_len || aoff > len ||
+        *count * (size_t)*comps * size > len - aoff)
         return NULL;
-    return d->bin + off;
+    return d->bin + off + aoff;
 }
 
 static float acc_f(const uint8_t *p, size_t i)

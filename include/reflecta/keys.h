@@ -110,6 +110,11 @@ typedef struct {
      * (rf_keys_curve.cslope) and the quaternions normalized, is within the
      * bound at every frame too. Fixed keys stay on every component. */
     int components;
+    /** > 0 (RF_KEYS_LINEAR): the rotation keys' components are written
+     * rounded to multiples of this (glTF's normalized SHORTs: 1 / 32767),
+     * and the bound holds for the rounded keys (not with opt->all). 0: as
+     * they are. */
+    double rot_quantum;
 } rf_keys_input;
 
 /** One reduced curve: count keys at frames frame[] (increasing), and for

@@ -102,8 +102,8 @@ const cli_opt convert_opts[] = {
     {"--legacy-clip", 0, OPT_LEGACY_CLIP, NULL,
      ".anim: a legacy clip (m_Legacy 1, the Animation component)", NULL, 0},
     {"--mesh", 0, OPT_MESH, "M",
-     ".fbx: mannequin (default: the skinned figure, the face as\n"
-     "blend shapes) or none (the skeleton and its animation only)",
+     ".fbx, .glb/.gltf: mannequin (default: the skinned figure, the\n"
+     "face as blend shapes) or none (the skeleton and its animation only)",
      "mannequin or none", 0},
     {"--avatar", 0, OPT_AVATAR, "FILE.glb",
      ".vrm: make this glTF binary avatar (Unity, Mixamo or VRM bone\n"

@@ -20,7 +20,16 @@
  *     sample, else (the default) only the keys that keep every joint's FK
  *     within the bound (keys.h: slerped or lerped-and-normalized, as
  *     viewers and Blender evaluate them; never across a gap), each
- *     channel with its own key times (shared where they agree).
+ *     channel with its own key times (shared where they agree), the
+ *     rotations as normalized SHORTs (the bound holds for the rounded
+ *     keys), a channel that holds one value as one key, or none where
+ *     that value is the node's own (the identity); --keys all writes
+ *     every key in floats.
+ * Animation data shares one buffer view and identical accessors are
+ * written once (gltf_build.c); the mesh's JOINTS_0 / WEIGHTS_0 are
+ * UNSIGNED_BYTEs (one joint a vertex). opt->no_mesh (--mesh none) leaves
+ * out the mannequin, the face mesh and the materials, and keeps the skin
+ * (importers make the armature from it).
  * The face (a take with face channels) goes with the first body: a node
  * "Face" at the scene root with a head mesh skinned to the head bone, one
  * morph target a blend shape (mesh.extras.targetNames, as most importers
@@ -104,11 +113,47 @@ static int gltf_keys_input(gltf_doc *d, gltf_inputs *in, gltf_times *t, const rf
     return acc;
 }
 
-/* The output accessor of curve kc: its keys' values. */
-static int gltf_keys_output(gltf_doc *d, const rf_keys_curve *kc)
+/* The output accessor of curve kc: its keys' values (first..first+count);
+ * reduced rotations as normalized SHORTs (the reducer rounded them). */
+static int gltf_keys_output(gltf_doc *d, const rf_keys_curve *kc, size_t first, size_t count,
+                            int quantized)
 {
-    return rf__gltf_accessor_f32(d, kc->value, kc->count, kc->comps == 3 ? "VEC3" : "VEC4",
-                                 kc->comps, 0, 0);
+    const float *v = kc->value + first * (size_t)kc->comps;
+    if (kc->comps == 4 && quantized)
+        return rf__gltf_accessor_snorm16(d, v, count, "VEC4", 4);
+    return rf__gltf_accessor_f32(d, v, count, kc->comps == 3 ? "VEC3" : "VEC4", kc->comps, 0, 0);
+}
+
+/* 1 when every key of kc holds the same value. */
+static int gltf_keys_constant(const rf_keys_curve *kc)
+{
+    size_t comps = (size_t)kc->comps;
+    for (size_t i = 1; i < kc->count; i++)
+        if (memcmp(kc->value + i * comps, kc->value, comps * sizeof *kc->value) != 0)
+            return 0;
+    return kc->count > 0;
+}
+
+/* The channel of node's path from curve kc. Reduced (not --keys all), a
+ * curve that holds one value is one key, or no channel at all where that
+ * value is the node's own (rest[comps]). */
+static void gltf_keys_channel(gltf_doc *d, gltf_inputs *in, gltf_times *t, int node,
+                              const char *path, const rf_keys_curve *kc, const float *rest,
+                              const rf_keys_options *ko)
+{
+    if (ko->all || !gltf_keys_constant(kc)) {
+        rf__gltf_channel(d, node, path, gltf_keys_input(d, in, t, kc),
+                         gltf_keys_output(d, kc, 0, kc->count, !ko->all));
+        return;
+    }
+    int same = 1;
+    for (int i = 0; i < kc->comps; i++)
+        same &= fabsf(kc->value[i] - rest[i]) <= (kc->comps == 4 ? 2.0f / 32767.0f : 0.0f);
+    if (same)
+        return;
+    float t0 = t->sec[kc->frame[0]];
+    rf__gltf_channel(d, node, path, rf__gltf_accessor_f32(d, &t0, 1, "SCALAR", 1, 0, 1),
+                     gltf_keys_output(d, kc, 0, 1, 1));
 }
 
 /* Reduces the body's curves (LINEAR, as glTF and Blender interpolate
@@ -156,6 +201,7 @@ static int gltf_keys(rf_keys_result *res, const rf_export_body *eb, const gltf_t
     in.fixed = fixed;
     in.fixed_bits = contact;
     in.curve_bits = curve_bits;
+    in.rot_quantum = 1.0 / 32767.0; /* written as normalized SHORTs */
     err = rf_keys_reduce(res, &in, ko);
     free(sec);
     free(fixed);
@@ -184,22 +230,30 @@ static int gltf_primitive(gltf_doc *d, cJSON *prim, const rf_mannequin *m, int s
         d, attr, "NORMAL",
         rf__gltf_accessor_f32(d, &m->normals[0].x, nv, "VEC3", 3, GLTF_ARRAY_BUFFER, 0));
     if (skinned) {
+        /* One joint at weight 1 a vertex: bytes where the joints fit. */
         uint16_t *j = calloc(nv * 4, sizeof *j);
+        uint8_t *j8 = calloc(nv * 4, 1);
         float *w = calloc(nv * 4, sizeof *w);
-        if (!j || !w) {
+        int small = 1;
+        if (!j || !j8 || !w) {
             free(j);
+            free(j8);
             free(w);
             return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
         }
         for (size_t i = 0; i < nv; i++) {
             j[4 * i] = m->bones[i];
+            j8[4 * i] = (uint8_t)m->bones[i];
+            small &= m->bones[i] < 256;
             w[4 * i] = 1.0f;
         }
         rf__gltf_set_num(d, attr, "JOINTS_0",
-                         rf__gltf_accessor_u16(d, j, nv, "VEC4", 4, GLTF_ARRAY_BUFFER));
+                         small ? rf__gltf_accessor_u8(d, j8, nv, GLTF_ARRAY_BUFFER)
+                               : rf__gltf_accessor_u16(d, j, nv, "VEC4", 4, GLTF_ARRAY_BUFFER));
         rf__gltf_set_num(d, attr, "WEIGHTS_0",
-                         rf__gltf_accessor_f32(d, w, nv, "VEC4", 4, GLTF_ARRAY_BUFFER, 0));
+                         rf__gltf_accessor_unorm8(d, w, nv, GLTF_ARRAY_BUFFER));
         free(j);
+        free(j8);
         free(w);
     }
     if (nv <= 65535) {
@@ -401,8 +455,8 @@ static void gltf_body_extras(gltf_doc *d, cJSON *node, const rf_export_body *eb)
                 d->failed = 1;
                 break;
             }
-            rf__gltf_push_num(d, span, v[0]);
-            rf__gltf_push_num(d, span, v[1]);
+            rf__gltf_push_num(d, span, rf__gltf_short(v[0]));
+            rf__gltf_push_num(d, span, rf__gltf_short(v[1]));
         }
         free(sp);
     }
@@ -471,7 +525,7 @@ static int gltf_body(gltf_doc *d, const rf_export_body *eb, size_t k, const rf_e
     }
     rf_mannequin_options_init(&mo, rig, rig->kinect ? m->rest : NULL);
     mo.no_head = face && face->count > 0 && mo.head_bone >= 0;
-    if (!so->mesh)
+    if (!so->mesh && !so->skin)
         goto motion;
 
     /* The skin: inverse bind matrices of the rest pose (translations). */
@@ -494,6 +548,8 @@ static int gltf_body(gltf_doc *d, const rf_export_body *eb, size_t k, const rf_e
     for (size_t i = 0; i < nb; i++)
         rf__gltf_push_num(d, joints, first + (int)i);
     free(ibm);
+    if (!so->mesh)
+        goto motion;
 
     /* The mannequin, at the scene root. */
     if ((err = rf_mannequin_build(&man, rig, &mo)) < 0)
@@ -548,13 +604,14 @@ motion:
     if ((err = gltf_keys(&keys, eb, &times, root, rot, gap_us, ko, mirror, where)) < 0)
         goto done;
     inputs.count = 0;
-    rf__gltf_channel(d, first, "translation", gltf_keys_input(d, &inputs, &times, &keys.pos),
-                     gltf_keys_output(d, &keys.pos));
+    static const float identity[4] = {0.0f, 0.0f, 0.0f, 1.0f};
+    rf_vec3 rest0 =
+        rf_vec3_add(rig->bones[0].offset, m->count > 0 ? m->root[0] : rf_vec3_make(0, 0, 0));
+    gltf_keys_channel(d, &inputs, &times, first, "translation", &keys.pos, &rest0.x, ko);
     for (size_t b = 0; b < nb; b++)
         if (!rig->bones[b].end_site)
-            rf__gltf_channel(d, first + (int)b, "rotation",
-                             gltf_keys_input(d, &inputs, &times, &keys.rot[b]),
-                             gltf_keys_output(d, &keys.rot[b]));
+            gltf_keys_channel(d, &inputs, &times, first + (int)b, "rotation", &keys.rot[b],
+                              identity, ko);
     rf_keys_result_dispose(&keys);
     if (d->failed) {
         err = rf_error_set(RF_ENOMEM, where, 0, 0, "out of memory");
@@ -661,9 +718,9 @@ int rf__gltf_scene(gltf_doc *d, rf_take *take, const rf_write_options *opt,
         from = (size_t)opt->body;
         to = from + 1;
     }
-    if (n == 0 && !so->no_body_ok && (face.count == 0 || so->single)) {
+    if (n == 0 && !so->no_body_ok && (face.count == 0 || so->single || !so->mesh)) {
         err = rf_error_set(RF_EINVAL, where, 0, 0, "no tracked body%s in the take",
-                           so->single ? "" : " and no face");
+                           so->single || !so->mesh ? "" : " and no face");
         goto out;
     }
     if (so->mesh)
@@ -685,7 +742,7 @@ int rf__gltf_scene(gltf_doc *d, rf_take *take, const rf_write_options *opt,
         rf_export_body_dispose(&eb);
         info->bodies++;
     }
-    if (err == 0 && n == 0 && face.count > 0)
+    if (err == 0 && n == 0 && face.count > 0 && so->mesh)
         err = gltf_face_only(d, &face, g, &ko, where);
     info->face_count = face.count;
     for (size_t i = 0; i < face.count; i++)
@@ -708,6 +765,9 @@ static int gltf_w_finish(void *impl)
     if (!info)
         return rf_error_set(RF_ENOMEM, w->path, 0, 0, "out of memory");
     rf__gltf_scene_options_init(&so);
+    /* --mesh none: the skin stays, so that importers make an armature. */
+    so.mesh = !w->opt.no_mesh;
+    so.skin = 1;
     if ((err = rf__gltf_doc_init(&doc, "Reflecta")) < 0)
         goto out;
     err = rf__gltf_scene(&doc, &gw->take, &w->opt, &so, info, w->path);

@@ -18,6 +18,7 @@
 int rf__gltf_doc_init(gltf_doc *d, const char *generator)
 {
     memset(d, 0, sizeof *d);
+    d->pack_view = -1;
     d->root = cJSON_CreateObject();
     if (!d->root)
         return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory");
@@ -50,6 +51,8 @@ void rf__gltf_doc_dispose(gltf_doc *d)
 {
     cJSON_Delete(d->root);
     free(d->bin);
+    free(d->pack);
+    free(d->packed);
     memset(d, 0, sizeof *d);
 }
 
@@ -88,11 +91,24 @@ void rf__gltf_set_str(gltf_doc *d, cJSON *obj, const char *key, const char *s)
     gltf_put(d, obj, key, cJSON_CreateString(s));
 }
 
+double rf__gltf_short(float v)
+{
+    char buf[32];
+    if (!isfinite(v))
+        return (double)v;
+    for (int p = 6; p < 9; p++) {
+        snprintf(buf, sizeof buf, "%.*g", p, (double)v);
+        if (strtof(buf, NULL) == v)
+            return strtod(buf, NULL);
+    }
+    return (double)v;
+}
+
 void rf__gltf_set_floats(gltf_doc *d, cJSON *obj, const char *key, const float *v, int n)
 {
     cJSON *arr = gltf_check(d, cJSON_CreateArray());
     for (int i = 0; arr && i < n; i++)
-        gltf_add(d, arr, cJSON_CreateNumber((double)v[i]));
+        gltf_add(d, arr, cJSON_CreateNumber(rf__gltf_short(v[i])));
     gltf_put(d, obj, key, arr);
 }
 
@@ -139,29 +155,36 @@ cJSON *rf__gltf_node(gltf_doc *d, const char *name, int *index)
 
 /* ---- the binary buffer ---- */
 
-/* Room for size more bytes after aligning the end to 4; the offset. */
-static long gltf_reserve(gltf_doc *d, size_t size)
+/* Room for size more bytes at the end of *buf (*len used of *cap) after
+ * aligning the end to 4, zeros between; the offset, or -1 (failed). */
+static long gltf_grow(gltf_doc *d, uint8_t **buf, size_t *len, size_t *cap, size_t size)
 {
-    size_t start = (d->len + 3u) & ~(size_t)3u;
+    size_t start = (*len + 3u) & ~(size_t)3u;
     if (size > SIZE_MAX / 2 - start || start + size > 0x7fffffffu) {
         d->failed = 1;
         return -1;
     }
-    if (start + size > d->cap) {
-        size_t cap = d->cap ? d->cap : 65536;
-        while (cap < start + size)
-            cap *= 2;
-        uint8_t *b = realloc(d->bin, cap);
-        if (!b) {
+    if (start + size > *cap) {
+        size_t c = *cap ? *cap : 65536;
+        while (c < start + size)
+            c *= 2;
+        uint8_t *nb = realloc(*buf, c);
+        if (!nb) {
             d->failed = 1;
             return -1;
         }
-        d->bin = b;
-        d->cap = cap;
+        *buf = nb;
+        *cap = c;
     }
-    memset(d->bin + d->len, 0, start - d->len);
-    d->len = start + size;
+    memset(*buf + *len, 0, start - *len);
+    *len = start + size;
     return (long)start;
+}
+
+/* Room in the buffer; the offset. */
+static long gltf_reserve(gltf_doc *d, size_t size)
+{
+    return gltf_grow(d, &d->bin, &d->len, &d->cap, size);
 }
 
 static void put_u32(uint8_t *p, uint32_t v)
@@ -196,6 +219,87 @@ static int gltf_accessor(gltf_doc *d, int view, int ctype, size_t count, const c
     return d->failed ? -1 : index;
 }
 
+/* An accessor written before, of data without a target. */
+struct gltf_packed {
+    size_t off, size, count;
+    const char *type;
+    int ctype, normalized, bounds, acc;
+};
+
+/* Room at the end of the packed data; the offset in it. */
+static long gltf_pack_reserve(gltf_doc *d, size_t size)
+{
+    return gltf_grow(d, &d->pack, &d->plen, &d->pcap, size);
+}
+
+/* The accessor of count elements of type over bytes[size] (little-endian
+ * already): in a view of its own with a target, else in the shared view,
+ * reusing an identical accessor. lo and hi: min and max, or NULL. */
+static int gltf_data(gltf_doc *d, const uint8_t *bytes, size_t size, int ctype, size_t count,
+                     const char *type, int comps, int target, int normalized, const float *lo,
+                     const float *hi)
+{
+    int acc, bounds = lo != NULL;
+    long off;
+    if (d->failed)
+        return -1;
+    /* Inverse bind matrices keep a view of their own: one use a view. */
+    if (target || strcmp(type, "MAT4") == 0) {
+        if ((off = gltf_reserve(d, size)) < 0)
+            return -1;
+        memcpy(d->bin + off, bytes, size);
+        int view = gltf_view(d, off, size, target);
+        if (view < 0 || (acc = gltf_accessor(d, view, ctype, count, type)) < 0)
+            return -1;
+    } else {
+        for (size_t i = 0; i < d->npacked; i++) {
+            const struct gltf_packed *p = &d->packed[i];
+            if (p->size == size && p->count == count && p->ctype == ctype &&
+                p->normalized == normalized && p->bounds == bounds && strcmp(p->type, type) == 0 &&
+                memcmp(d->pack + p->off, bytes, size) == 0)
+                return p->acc;
+        }
+        if (d->npacked == d->packed_cap) {
+            size_t cap = d->packed_cap ? d->packed_cap * 2 : 64;
+            struct gltf_packed *np = realloc(d->packed, cap * sizeof *np);
+            if (!np) {
+                d->failed = 1;
+                return -1;
+            }
+            d->packed = np;
+            d->packed_cap = cap;
+        }
+        if ((off = gltf_pack_reserve(d, size)) < 0)
+            return -1;
+        memcpy(d->pack + off, bytes, size);
+        if (d->pack_view < 0 && (d->pack_view = gltf_view(d, 0, 0, 0)) < 0)
+            return -1;
+        if ((acc = gltf_accessor(d, d->pack_view, ctype, count, type)) < 0)
+            return -1;
+        if (off > 0)
+            rf__gltf_set_num(d, cJSON_GetArrayItem(d->accessors, acc), "byteOffset", (double)off);
+        d->packed[d->npacked++] =
+            (struct gltf_packed){(size_t)off, size, count, type, ctype, normalized, bounds, acc};
+    }
+    cJSON *a = cJSON_GetArrayItem(d->accessors, acc);
+    if (normalized)
+        gltf_put(d, a, "normalized", cJSON_CreateTrue());
+    if (bounds) {
+        rf__gltf_set_floats(d, a, "min", lo, comps);
+        rf__gltf_set_floats(d, a, "max", hi, comps);
+    }
+    return d->failed ? -1 : acc;
+}
+
+/* The buffer with room for n elements of size bytes, or NULL (failed). */
+static uint8_t *gltf_scratch(gltf_doc *d, size_t n, size_t size)
+{
+    uint8_t *b = n && n <= SIZE_MAX / 16 / size ? malloc(n * size) : NULL;
+    if (!b)
+        d->failed = 1;
+    return b;
+}
+
 int rf__gltf_accessor_f32(gltf_doc *d, const float *v, size_t count, const char *type, int comps,
                           int target, int bounds)
 {
@@ -204,22 +308,16 @@ int rf__gltf_accessor_f32(gltf_doc *d, const float *v, size_t count, const char 
         d->failed = 1;
         return -1;
     }
-    long off = gltf_reserve(d, n * 4);
-    if (off < 0)
+    uint8_t *b = gltf_scratch(d, n, 4);
+    if (!b)
         return -1;
     for (size_t i = 0; i < n; i++) {
         uint32_t u;
         memcpy(&u, &v[i], 4);
-        put_u32(d->bin + off + 4 * i, u);
+        put_u32(b + 4 * i, u);
     }
-    int view = gltf_view(d, off, n * 4, target);
-    if (view < 0)
-        return -1;
-    int acc = gltf_accessor(d, view, GLTF_FLOAT, count, type);
-    if (acc < 0 || !bounds)
-        return acc;
     float lo[16], hi[16];
-    for (int c = 0; c < comps && c < 16; c++) {
+    for (int c = 0; bounds && c < comps && c < 16; c++) {
         lo[c] = hi[c] = v[c];
         for (size_t i = 1; i < count; i++) {
             float x = v[i * (size_t)comps + (size_t)c];
@@ -227,10 +325,67 @@ int rf__gltf_accessor_f32(gltf_doc *d, const float *v, size_t count, const char 
             hi[c] = x > hi[c] ? x : hi[c];
         }
     }
-    cJSON *a = cJSON_GetArrayItem(d->accessors, acc);
-    rf__gltf_set_floats(d, a, "min", lo, comps);
-    rf__gltf_set_floats(d, a, "max", hi, comps);
-    return d->failed ? -1 : acc;
+    int acc = gltf_data(d, b, n * 4, GLTF_FLOAT, count, type, comps, target, 0, bounds ? lo : NULL,
+                        bounds ? hi : NULL);
+    free(b);
+    return acc;
+}
+
+int rf__gltf_accessor_snorm16(gltf_doc *d, const float *v, size_t count, const char *type,
+                              int comps)
+{
+    size_t n = count * (size_t)comps;
+    uint8_t *b = count && comps > 0 ? gltf_scratch(d, n, 2) : NULL;
+    if (!b) {
+        d->failed = 1;
+        return -1;
+    }
+    for (size_t i = 0; i < n; i++) {
+        double x = (double)v[i] * 32767.0;
+        long q = lround(x < -32767.0 ? -32767.0 : x > 32767.0 ? 32767.0 : x);
+        uint16_t u = (uint16_t)(int16_t)q;
+        b[2 * i] = (uint8_t)u;
+        b[2 * i + 1] = (uint8_t)(u >> 8);
+    }
+    int acc = gltf_data(d, b, n * 2, GLTF_SHORT, count, type, comps, 0, 1, NULL, NULL);
+    free(b);
+    return acc;
+}
+
+int rf__gltf_accessor_u8(gltf_doc *d, const uint8_t *v, size_t count, int target)
+{
+    if (count == 0 || count > SIZE_MAX / 8) {
+        d->failed = 1;
+        return -1;
+    }
+    return gltf_data(d, v, count * 4, GLTF_UNSIGNED_BYTE, count, "VEC4", 4, target, 0, NULL, NULL);
+}
+
+int rf__gltf_accessor_unorm8(gltf_doc *d, const float *v, size_t count, int target)
+{
+    uint8_t *b = count ? gltf_scratch(d, count, 4) : NULL;
+    if (!b) {
+        d->failed = 1;
+        return -1;
+    }
+    for (size_t i = 0; i < count; i++) {
+        /* Rounded, then the largest takes what the sum misses of 255. */
+        int sum = 0, big = 0;
+        for (int c = 0; c < 4; c++) {
+            double x = v[4 * i + (size_t)c];
+            int q = (int)lround((x < 0 ? 0 : x > 1 ? 1 : x) * 255.0);
+            b[4 * i + (size_t)c] = (uint8_t)q;
+            sum += q;
+            if (v[4 * i + (size_t)c] > v[4 * i + (size_t)big])
+                big = c;
+        }
+        int fixed = b[4 * i + (size_t)big] + 255 - sum;
+        b[4 * i + (size_t)big] = (uint8_t)(fixed < 0 ? 0 : fixed > 255 ? 255 : fixed);
+    }
+    int acc =
+        gltf_data(d, b, count * 4, GLTF_UNSIGNED_BYTE, count, "VEC4", 4, target, 1, NULL, NULL);
+    free(b);
+    return acc;
 }
 
 int rf__gltf_accessor_u16(gltf_doc *d, const uint16_t *v, size_t count, const char *type, int comps,
@@ -241,15 +396,17 @@ int rf__gltf_accessor_u16(gltf_doc *d, const uint16_t *v, size_t count, const ch
         d->failed = 1;
         return -1;
     }
-    long off = gltf_reserve(d, n * 2);
-    if (off < 0)
+    uint8_t *b = gltf_scratch(d, n, 2);
+    if (!b)
         return -1;
     for (size_t i = 0; i < n; i++) {
-        d->bin[off + 2 * i] = (uint8_t)v[i];
-        d->bin[off + 2 * i + 1] = (uint8_t)(v[i] >> 8);
+        b[2 * i] = (uint8_t)v[i];
+        b[2 * i + 1] = (uint8_t)(v[i] >> 8);
     }
-    int view = gltf_view(d, off, n * 2, target);
-    return view < 0 ? -1 : gltf_accessor(d, view, GLTF_UNSIGNED_SHORT, count, type);
+    int acc =
+        gltf_data(d, b, n * 2, GLTF_UNSIGNED_SHORT, count, type, comps, target, 0, NULL, NULL);
+    free(b);
+    return acc;
 }
 
 int rf__gltf_accessor_u32(gltf_doc *d, const uint32_t *v, size_t count, int target)
@@ -258,13 +415,15 @@ int rf__gltf_accessor_u32(gltf_doc *d, const uint32_t *v, size_t count, int targ
         d->failed = 1;
         return -1;
     }
-    long off = gltf_reserve(d, count * 4);
-    if (off < 0)
+    uint8_t *b = gltf_scratch(d, count, 4);
+    if (!b)
         return -1;
     for (size_t i = 0; i < count; i++)
-        put_u32(d->bin + off + 4 * i, v[i]);
-    int view = gltf_view(d, off, count * 4, target);
-    return view < 0 ? -1 : gltf_accessor(d, view, GLTF_UNSIGNED_INT, count, "SCALAR");
+        put_u32(b + 4 * i, v[i]);
+    int acc =
+        gltf_data(d, b, count * 4, GLTF_UNSIGNED_INT, count, "SCALAR", 1, target, 0, NULL, NULL);
+    free(b);
+    return acc;
 }
 
 void rf__gltf_channel(gltf_doc *d, int node, const char *path, int input, int output)
@@ -273,7 +432,6 @@ void rf__gltf_channel(gltf_doc *d, int node, const char *path, int input, int ou
     cJSON *s = rf__gltf_append(d, d->samplers, &index);
     rf__gltf_set_num(d, s, "input", input);
     rf__gltf_set_num(d, s, "output", output);
-    rf__gltf_set_str(d, s, "interpolation", "LINEAR");
     cJSON *c = rf__gltf_append(d, d->channels, NULL);
     rf__gltf_set_num(d, c, "sampler", index);
     cJSON *t = rf__gltf_set_obj(d, c, "target");
@@ -406,6 +564,20 @@ int rf__gltf_doc_write(gltf_doc *d, FILE *fp, int binary, const char *where)
 {
     char *uri = NULL, *json = NULL;
     int err = 0;
+    /* The shared view's data after the vertex data. */
+    if (d->pack_view >= 0 && !d->failed) {
+        long off = gltf_reserve(d, d->plen);
+        cJSON *v = cJSON_GetArrayItem(d->buffer_views, d->pack_view);
+        if (off < 0 || !v) {
+            d->failed = 1;
+        } else {
+            memcpy(d->bin + off, d->pack, d->plen);
+            cJSON_SetNumberHelper(cJSON_GetObjectItemCaseSensitive(v, "byteOffset"), (double)off);
+            cJSON_SetNumberHelper(cJSON_GetObjectItemCaseSensitive(v, "byteLength"),
+                                  (double)d->plen);
+        }
+        d->pack_view = -1;
+    }
     /* The buffer's length is a multiple of 4 (the GLB chunk's padding). */
     if (gltf_reserve(d, 0) < 0 || d->len == 0)
         d->failed = 1;

@@ -22,6 +22,8 @@ enum {
     GLTF_ARRAY_BUFFER = 34962,
     GLTF_ELEMENT_ARRAY_BUFFER = 34963,
     GLTF_FLOAT = 5126,
+    GLTF_UNSIGNED_BYTE = 5121,
+    GLTF_SHORT = 5122,
     GLTF_UNSIGNED_SHORT = 5123,
     GLTF_UNSIGNED_INT = 5125
 };
@@ -32,6 +34,13 @@ typedef struct {
     cJSON *channels, *samplers; /* of the one animation */
     uint8_t *bin;
     size_t len, cap;
+    /* Data without a target (animation samplers, inverse bind matrices):
+     * one buffer view at the end of bin, identical accessors written once. */
+    uint8_t *pack;
+    size_t plen, pcap;
+    int pack_view; /* its index, -1 until the first */
+    struct gltf_packed *packed;
+    size_t npacked, packed_cap;
     int failed;
 } gltf_doc;
 
@@ -40,22 +49,35 @@ typedef struct {
 int rf__gltf_doc_init(gltf_doc *d, const char *generator);
 void rf__gltf_doc_dispose(gltf_doc *d);
 
-/* Accessors over data copied into the buffer (little-endian, each in a
- * buffer view of its own, 4-byte aligned); target 0 for none. comps is
- * the number of components of type ("SCALAR" 1, "VEC3" 3, "VEC4" 4,
- * "MAT4" 16); bounds 1 adds min and max. Each returns the accessor's
- * index, or -1. */
+/* Accessors over data copied into the buffer (little-endian, 4-byte
+ * aligned); target 0 for none. comps is the number of components of type
+ * ("SCALAR" 1, "VEC3" 3, "VEC4" 4, "MAT4" 16); bounds 1 adds min and max.
+ * Vertex data (a target) and inverse bind matrices (MAT4) get a buffer
+ * view of their own; other data (animation samplers) shares one view, and
+ * an accessor identical to one written before there (type, count, bytes,
+ * bounds) is that one. Each returns the
+ * accessor's index, or -1. */
 int rf__gltf_accessor_f32(gltf_doc *d, const float *v, size_t count, const char *type, int comps,
                           int target, int bounds);
 int rf__gltf_accessor_u16(gltf_doc *d, const uint16_t *v, size_t count, const char *type, int comps,
                           int target);
 int rf__gltf_accessor_u32(gltf_doc *d, const uint32_t *v, size_t count, int target);
+/* Values in -1..1 (unit quaternions) as normalized SHORTs, no target. */
+int rf__gltf_accessor_snorm16(gltf_doc *d, const float *v, size_t count, const char *type,
+                              int comps);
+/* Bytes (JOINTS_0) or, normalized, weights 0..1 as UNSIGNED_BYTEs, VEC4,
+ * each vertex's four weights rounded so that they sum to 255. */
+int rf__gltf_accessor_u8(gltf_doc *d, const uint8_t *v, size_t count, int target);
+int rf__gltf_accessor_unorm8(gltf_doc *d, const float *v, size_t count, int target);
 
 /* A new node named name appended to nodes; its index in *index. */
 cJSON *rf__gltf_node(gltf_doc *d, const char *name, int *index);
 /* An object appended to array (meshes, skins, ...); its index in *index. */
 cJSON *rf__gltf_append(gltf_doc *d, cJSON *array, int *index);
-/* Small setters that record failures. */
+/* The double nearest the shortest decimal that reads back as v (6 to 9
+ * digits): what JSON prints short, the same float to a reader. */
+double rf__gltf_short(float v);
+/* Small setters that record failures (floats printed short). */
 void rf__gltf_set_num(gltf_doc *d, cJSON *obj, const char *key, double v);
 void rf__gltf_set_str(gltf_doc *d, cJSON *obj, const char *key, const char *s);
 void rf__gltf_set_floats(gltf_doc *d, cJSON *obj, const char *key, const float *v, int n);
@@ -64,8 +86,9 @@ cJSON *rf__gltf_set_arr(gltf_doc *d, cJSON *obj, const char *key);
 void rf__gltf_push_num(gltf_doc *d, cJSON *arr, double v);
 void rf__gltf_push_str(gltf_doc *d, cJSON *arr, const char *s);
 
-/* One sampler and one channel of the animation: node's path ("rotation",
- * "translation", "weights") from accessors input (times) and output. */
+/* One sampler (LINEAR, the default, left unsaid) and one channel of the
+ * animation: node's path ("rotation", "translation", "weights") from
+ * accessors input (times) and output. */
 void rf__gltf_channel(gltf_doc *d, int node, const char *path, int input, int output);
 
 /* The times of one animated thing: seconds, strictly increasing. */
@@ -97,6 +120,7 @@ int rf__gltf_glb_write(FILE *fp, cJSON *root, const uint8_t *bin, size_t len, co
 
 typedef struct {
     int mesh;             /* the mannequin (and the face mesh); 0: the joints only */
+    int skin;             /* with mesh 0: the skin all the same (an importer's armature) */
     int anim;             /* the motion (and face weights); 0: the rest pose, standing on y = 0 */
     int face;             /* the take's face; 0 leaves it out */
     int single;           /* one body: opt->body, else the first */

@@ -324,6 +324,9 @@ int rf_keys_reduce(rf_keys_result *out, const rf_keys_input *in, const rf_keys_o
         for (size_t k = 0; k < n * (size_t)c->comps; k++)
             c->slope[k] = opt->all ? c->dense[k] : rf__keys_round(c->dense[k]);
         memcpy(c->kv, c->v, n * (size_t)c->comps * sizeof *c->kv);
+        if (c->kind == KC_ROT && in->rot_quantum > 0 && in->interp == RF_KEYS_LINEAR && !opt->all)
+            for (size_t k = 0; k < n * 4; k++)
+                c->kv[k] = (float)(round(c->kv[k] / in->rot_quantum) * in->rot_quantum);
         out->keys_all += n;
         if (opt->all)
             memset(c->key, 1, n);

@@ -19,14 +19,15 @@ void rf__keys_eval(const keys_ctx *x, const keys_curve *c, size_t a, size_t b, s
 {
     const double *t = x->in->t;
     const float *va = c->kv + a * (size_t)c->comps, *vb = c->kv + b * (size_t)c->comps;
-    if (a == b || k == a) {
+    if (a == b || k == a || k == b) {
+        const float *v = k == b && a != b ? vb : va;
+        double len = 0;
         for (int i = 0; i < c->comps; i++)
-            out[i] = alt[i] = va[i];
-        return;
-    }
-    if (k == b) {
+            len += (double)v[i] * v[i];
+        /* A rotation key normalized (rounded keys are not quite unit). */
+        len = c->kind == KC_ROT && len > 0 ? sqrt(len) : 1.0;
         for (int i = 0; i < c->comps; i++)
-            out[i] = alt[i] = vb[i];
+            out[i] = alt[i] = v[i] / len;
         return;
     }
     double dt = t[b] - t[a], u = (t[k] - t[a]) / dt;

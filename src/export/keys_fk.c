@@ -91,7 +91,10 @@ void rf__keys_pose(const keys_ctx *x, size_t k, int reduced, int variant, keys_x
 
 static double keys_wangle(const double a[4], const double b[4])
 {
+    double na = a[0] * a[0] + a[1] * a[1] + a[2] * a[2] + a[3] * a[3];
+    double nb = b[0] * b[0] + b[1] * b[1] + b[2] * b[2] + b[3] * b[3];
     double d = fabs(a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]);
+    d = na > 0 && nb > 0 ? d / sqrt(na * nb) : 1.0;
     return 2.0 * acos(d > 1 ? 1 : d);
 }
 
