@@ -23,8 +23,10 @@ the m_RotationCurves and the root's m_PositionCurves of each clip, and:
 
   - every joint's world position of REDUCED is within MM millimetres and its
     world rotation within DEG degrees of ALL's, at every frame;
-  - the same for the pose from the m_EditorCurves (m_LocalRotation.x/y/z/w
-    and m_LocalPosition.x/y/z, each component its own curve);
+  - the same for the pose from REDUCED's m_EditorCurves (m_LocalRotation.x/y/z/w
+    and m_LocalPosition.x/y/z, each component its own curve), against ALL's
+    vector curves (ALL is read without its editor curves: with every key
+    they are the vector curves' own keys, and two thirds of its bytes);
   - each editor curve (one a component) has keys of its own, as Unity's
     own clips do, but only keys of its vector curve (same times, same
     values), and the union of a curve's components' key times is the
@@ -53,9 +55,17 @@ UnityLoader.add_multi_constructor("tag:unity3d.com,2011:",
 AXES = "xyzw"
 
 
-def load_clip(path):
+def load_clip(path, editor=True):
+    """The clip's AnimationClip mapping; editor False reads it without its
+    m_EditorCurves (two thirds of a --keys all clip's bytes, and of the
+    time PyYAML takes)."""
     with open(path, encoding="utf-8") as f:
-        docs = list(yaml.load_all(f.read(), Loader=UnityLoader))
+        text = f.read()
+    if not editor:
+        a, b = text.find("\n  m_EditorCurves:\n"), text.find("\n  m_EulerEditorCurves:")
+        if 0 <= a < b:
+            text = text[:a] + "\n  m_EditorCurves: []" + text[b:]
+    docs = list(yaml.load_all(text, Loader=UnityLoader))
     return docs[0]["AnimationClip"]
 
 
@@ -195,7 +205,7 @@ def main(argv):
         gaps = [tuple(float(x) for x in g.split(":")) for g in rest[1].split(",") if g]
         rest = rest[2:]
     rig = read_rig(bvh)
-    ca = load_clip(all_path)
+    ca = load_clip(all_path, editor=False)
     rc = 0
     for i in range(0, len(rest) - 2, 3):
         rc |= check_one(ca, rig, bvh, fps, gaps, rest[i], float(rest[i + 1]), float(rest[i + 2]))
@@ -209,7 +219,7 @@ def check_one(ca, rig, bvh, fps, gaps, red_path, mm, deg):
     times = np.arange(frames) / fps
     worst = {}
     for editor in (False, True):
-        ra, pa = curves_of(ca, editor)
+        ra, pa = curves_of(ca, False)  # ALL's editor curves are its vector curves' keys
         rr, pr = curves_of(cr, editor)
         if sorted(ra) != sorted(rr) or (pa is None) != (pr is None):
             fails.append("the clips animate different bones")

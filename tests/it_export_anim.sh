@@ -137,6 +137,8 @@ elif "$BIN" convert -q "$GES" "$TMP/ges01.all.anim" --keys all &&
     fi
     python3 "$CHECK" "$REAL" "$TMP/ges01.reduced.anim" "$(grid "$ges_us" 30)" 30 --positions 1 ||
         fail=1
+    # Flow style only as Unity writes it itself (tests/anim_flow_check.py).
+    python3 "$SRC/tests/anim_flow_check.py" "$TMP/ges01.reduced.anim" || fail=1
     gaps=$("$BIN" info --json "$GES" | python3 -c "import json, sys
 print(','.join('%.6f:%.6f' % (g['at_s'], g['gap_ms'] / 1e3) for g in json.load(sys.stdin)['gaps']))")
     # A tighter bound holds too, and keeps more keys.

@@ -218,8 +218,13 @@ static void anim_curve(FILE *fp, int comps, const rf_keys_curve *kc, int comp0, 
     double dt = 1.0 / cl->fps;
     char b[40];
     /* Reduced clips write one-component keys as flow mappings, a line a
-     * key (UnityYAML reads flow mappings, as in the `- {fileID: N}` items
-     * Unity writes itself); the same keys, a third of the bytes. */
+     * key: a flat mapping of scalars as a block sequence's item, the shape
+     * Unity writes itself (a Transform's `m_Children:` `- {fileID: 4}`
+     * items, a Renderer's `- {fileID: N, guid: G, type: 2}` materials;
+     * UnityYAML's manual: "supports both flow and block styles" of
+     * mappings; tests/anim_flow_check.py). The same keys, a third of the
+     * bytes: in block style Ges01's clip would be 9.4x smaller than every
+     * key, not 10.8x. */
     int flow = cl->compact && comps == 1;
     /* Reduced: a curve that holds one value (every key of every
      * component the same, slopes 0) is one key, as Unity's own clips have
