@@ -11,7 +11,8 @@
  * writer, so an output is either complete or absent; on SIGINT/SIGTERM the
  * workers are stopped and their temporaries removed, and a run killed
  * harder leaves temporaries that the next run of the same outputs removes
- * (batch_remove_temps).
+ * (batch_remove_temps). Jobs start largest input first (a short job
+ * last keeps both workers busy to the end).
  */
 #include <errno.h>
 #include <fcntl.h>
@@ -20,6 +21,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -178,16 +180,52 @@ static void batch_bar(const batch_plan *p, size_t done, size_t failed, size_t to
     (void)p;
 }
 
+/* A job to start and its input's size. */
+typedef struct {
+    size_t job;
+    long long size;
+} batch_next;
+
+static int batch_cmp_next(const void *a, const void *b)
+{
+    const batch_next *x = a, *y = b;
+    if (x->size != y->size)
+        return x->size > y->size ? -1 : 1;
+    return x->job < y->job ? -1 : x->job > y->job;
+}
+
+/* The jobs to do, the largest inputs first: the last jobs to start are
+ * the shortest, so no worker waits long at the end for the other's. */
+static batch_next *batch_order(const batch_plan *p, size_t *n)
+{
+    batch_next *o = malloc((p->count ? p->count : 1) * sizeof *o);
+    *n = 0;
+    if (!o)
+        return NULL;
+    for (size_t i = 0; i < p->count; i++) {
+        struct stat st;
+        if (p->jobs[i].state != BATCH_TODO)
+            continue;
+        o[*n].job = i;
+        o[(*n)++].size = stat(p->jobs[i].in, &st) == 0 ? (long long)st.st_size : 0;
+    }
+    qsort(o, *n, sizeof *o, batch_cmp_next);
+    return o;
+}
+
 int batch_run(batch_plan *p)
 {
     int max = p->jobs_max;
+    size_t norder = 0;
+    batch_next *order = batch_order(p, &norder);
     batch_slot *slots = calloc((size_t)max, sizeof *slots);
     struct pollfd *pfd = calloc((size_t)max, sizeof *pfd);
     struct sigaction sa, old_int, old_term;
     size_t next = 0, todo = 0, done = 0, failed = 0;
     int running = 0, refused = 0;
     double t0 = mono_s(), drawn = 0;
-    if (!slots || !pfd) {
+    if (!slots || !pfd || !order) {
+        free(order);
         free(slots);
         free(pfd);
         fprintf(stderr, "reflecta convert: out of memory\n");
@@ -206,11 +244,9 @@ int batch_run(batch_plan *p)
     for (;;) {
         /* Start jobs while there are free slots. */
         for (int i = 0; i < max && !batch_stop && !refused; i++) {
-            while (next < p->count && p->jobs[next].state != BATCH_TODO)
-                next++;
-            if (slots[i].pid || next >= p->count)
+            if (slots[i].pid || next >= norder)
                 continue;
-            if (batch_spawn(p, next, &slots[i]) < 0) {
+            if (batch_spawn(p, order[next].job, &slots[i]) < 0) {
                 fprintf(stderr, "reflecta convert: cannot start a worker: %s\n", strerror(errno));
                 refused = 1;
                 break;
@@ -283,6 +319,7 @@ int batch_run(batch_plan *p)
         batch_bar(p, done, failed, todo, t0, 1);
     sigaction(SIGINT, &old_int, NULL);
     sigaction(SIGTERM, &old_term, NULL);
+    free(order);
     free(slots);
     free(pfd);
     return batch_stop || refused ? -1 : 0;
