@@ -38,7 +38,10 @@
  * time). Under RF_KEYS_HERMITE the keys' values and slopes are fitted to
  * the samples between them (least squares; quaternion keys kept unit), so
  * a writer writes rf_keys_curve.value, not the samples; under
- * RF_KEYS_LINEAR the values are the samples.
+ * RF_KEYS_LINEAR the values are the samples (rounded to rot_quantum),
+ * but where pruning dropped a key with its neighbours' values fitted to
+ * the frames around them (least squares), so a writer writes
+ * rf_keys_curve.value there too.
  */
 #ifndef REFLECTA_KEYS_H
 #define REFLECTA_KEYS_H

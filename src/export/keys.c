@@ -19,7 +19,8 @@
  *    adds a key, and a curve keyed at every frame is exact.
  * 3. Pruning: every key that is not fixed is dropped in turn, with its
  *    neighbours' values and slopes refitted, when every frame of the spans
- *    it touches still poses within the bound.
+ *    it touches still poses within the bound; LINEAR curves first keep
+ *    the neighbours' values, then try them fitted to the frames.
  * Fitted values may keep step 2 from settling: after KEYS_VALUE_PASSES
  * passes the keys take the samples' values (slopes still fitted), and
  * from then on a frame keyed on every curve above a joint is exact.

@@ -18,6 +18,9 @@
 #ifndef KEYS_SLOPE_DECIMALS
 #define KEYS_SLOPE_DECIMALS 3
 #endif
+#ifndef KEYS_LINEAR_FIT
+#define KEYS_LINEAR_FIT 1 /* LINEAR pruning also tries fitted values */
+#endif
 #define KEYS_VALUE_PASSES 40 /* passes with fitted values before the samples' */
 #ifndef KEYS_FIT_VALUES
 #define KEYS_FIT_VALUES 1
@@ -88,6 +91,9 @@ void rf__keys_refit2(const keys_ctx *x, keys_curve *c, size_t pa, size_t a, size
 /* The same on component i of the component curves (cslope). */
 void rf__keys_refit2c(const keys_ctx *x, keys_curve *c, int i, size_t pa, size_t a, size_t b,
                       size_t nb);
+/* LINEAR: the values of a and b fitted over pa..nb (keys.c's pruning). */
+void rf__keys_refit_linear(const keys_ctx *x, keys_curve *c, size_t pa, size_t a, size_t b,
+                           size_t nb);
 /* The same for values and slopes. */
 void rf__keys_refit4(const keys_ctx *x, keys_curve *c, size_t pa, size_t a, size_t b, size_t nb);
 

@@ -349,6 +349,53 @@ void rf__keys_refit4(const keys_ctx *x, keys_curve *c, size_t pa, size_t a, size
     keys_unit(c, b);
 }
 
+/* LINEAR: after the key between a and b is dropped, the values of a and
+ * b fitted (least squares, a little pull to their samples) to the frames
+ * of pa..a..b..nb with pa's and nb's held; rotations normalized and
+ * rounded as the writer rounds them (rot_quantum). */
+void rf__keys_refit_linear(const keys_ctx *x, keys_curve *c, size_t pa, size_t a, size_t b,
+                           size_t nb)
+{
+    const double *t = x->in->t;
+    size_t comps = (size_t)c->comps;
+    const double lam = 1e-3;
+    for (size_t i = 0; i < comps; i++) {
+        double AA = lam, AB = 0, BB = lam, ra = lam * c->v[a * comps + i],
+               rb = lam * c->v[b * comps + i];
+        for (size_t k = pa < a ? pa + 1 : a; k < (nb > b ? nb : b + 1); k++) {
+            double y = c->v[k * comps + i], ga = 0, gb = 0;
+            if (k < a) {
+                double u = (t[k] - t[pa]) / (t[a] - t[pa]);
+                y -= (1 - u) * c->kv[pa * comps + i];
+                ga = u;
+            } else if (k < b) {
+                double u = (t[k] - t[a]) / (t[b] - t[a]);
+                ga = 1 - u, gb = u;
+            } else if (k == b) {
+                gb = 1;
+            } else {
+                double u = (t[k] - t[b]) / (t[nb] - t[b]);
+                y -= u * c->kv[nb * comps + i];
+                gb = 1 - u;
+            }
+            AA += ga * ga, AB += ga * gb, BB += gb * gb;
+            ra += ga * y, rb += gb * y;
+        }
+        double det = AA * BB - AB * AB;
+        if (!(fabs(det) > 0))
+            continue;
+        c->kv[a * comps + i] = (float)((ra * BB - rb * AB) / det);
+        c->kv[b * comps + i] = (float)((rb * AA - ra * AB) / det);
+    }
+    keys_unit(c, a);
+    keys_unit(c, b);
+    double q = x->in->rot_quantum;
+    for (size_t i = 0; c->kind == KC_ROT && q > 0 && i < comps; i++) {
+        c->kv[a * comps + i] = (float)(round(c->kv[a * comps + i] / q) * q);
+        c->kv[b * comps + i] = (float)(round(c->kv[b * comps + i] / q) * q);
+    }
+}
+
 /* Fits c's keys: values and slopes, or slopes alone. */
 int rf__keys_refit(const keys_ctx *x, keys_curve *c)
 {

@@ -266,6 +266,18 @@ size_t rf__keys_prune(keys_ctx *x, const keys_xform *orig, const rf_keys_options
                 dropped++;
                 continue;
             }
+            /* LINEAR: again with a's and b's values fitted to the frames
+             * (no longer the samples, so their own frames checked too). */
+            if (in->interp == RF_KEYS_LINEAR && c->kind != KC_SCALAR && KEYS_LINEAR_FIT) {
+                rf__keys_refit_linear(x, c, pa, a, b, nb);
+                for (f = pa; f <= nb; f++)
+                    if (!rf__keys_frame_ok(x, orig, f, lim_m, lim_r, w, local))
+                        break;
+                if (f > nb) {
+                    dropped++;
+                    continue;
+                }
+            }
             memcpy(c->slope + a * comps, save, comps * sizeof *save);
             memcpy(c->slope + b * comps, save + 4, comps * sizeof *save);
             memcpy(c->kv + a * comps, savev, comps * sizeof *savev);
