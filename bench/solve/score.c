@@ -23,6 +23,8 @@
 #include "reflecta/ground.h"
 #include "reflecta/kinect.h"
 #include "reflecta/solve.h"
+#include "reflecta/sys/error.h"
+#include "score_live.h"
 
 #define TOOL "solve_score"
 #define NJ   RF_KJ_COUNT
@@ -213,8 +215,8 @@ static uint8_t contact_at(const rf_take *take, uint64_t id, int64_t t)
  * should stand). Prints nothing when the reference has no floor or no
  * contacts.
  */
-static void feet(rf_take *ref, uint64_t id, const rf_vec3 *ours, size_t nf, double frame_time,
-                 int64_t t0, double r[3][3], const double t[3], double s)
+static void feet(rf_take *ref, uint64_t id, const rf_vec3 *ours, size_t nf, const int64_t *tf,
+                 double r[3][3], const double t[3], double s)
 {
     float plane[4];
     if (nf < 3 || rf_ground_floor(plane, ref) < 0 || rf_ground_contacts(ref, plane, NULL) <= 0)
@@ -226,8 +228,7 @@ static void feet(rf_take *ref, uint64_t id, const rf_vec3 *ours, size_t nf, doub
         int k = side ? RF_KJ_FOOT_RIGHT : RF_KJ_FOOT_LEFT;
         uint8_t bit = side ? RF_CONTACT_RIGHT : RF_CONTACT_LEFT;
         for (size_t f = 0; f + 1 < nf; f++) {
-            int64_t ta = t0 + (int64_t)llround((double)f * frame_time * 1e6);
-            int64_t tb = t0 + (int64_t)llround((double)(f + 1) * frame_time * 1e6);
+            int64_t ta = tf[f], tb = tf[f + 1];
             if (!(contact_at(ref, id, ta) & bit) || !(contact_at(ref, id, tb) & bit))
                 continue;
             rf_vec3 a = apply(r, t, s, ours[f * NJ + k]),
@@ -235,7 +236,7 @@ static void feet(rf_take *ref, uint64_t id, const rf_vec3 *ours, size_t nf, doub
             rf_vec3 d = rf_vec3_sub(b, a);
             d = rf_vec3_sub(d, rf_vec3_scale(n, rf_vec3_dot(d, n)));
             skate += rf_vec3_length(d);
-            dur += frame_time;
+            dur += (double)(tb - ta) * 1e-6;
             double h = 0.5 * (rf_ground_height(plane, a) + rf_ground_height(plane, b));
             if (h < 0)
                 pen -= h;
@@ -276,10 +277,67 @@ static void group(const char *kind, const char *name, const char *name2, const d
            100 * sum / (double)m, 100 * pct(tmp, m, 0.95), m);
 }
 
+/* Our FK of a `--rig kinect` BVH: nf x NJ joints (metres) at the BVH's
+ * frame times from t0. 0 or <0 (rf_error_last). */
+static int load_bvh(const char *path, int64_t t0, rf_vec3 **ours, int64_t **tf, size_t *nf)
+{
+    rf_bvh bvh;
+    int err = rf_bvh_read_file(&bvh, path);
+    if (err < 0)
+        return err;
+    int map[NJ];
+    for (int k = 0; k < NJ; k++) {
+        map[k] = -1;
+        for (size_t j = 0; j < bvh.joint_count; j++)
+            if (!strcmp(bvh.joints[j].name, rf_kinect_joint_name(k)))
+                map[k] = (int)j;
+        if (map[k] < 0) {
+            err = rf_error_set(RF_EINVAL, path, 0, 0, "no bone %s (export with --rig kinect)",
+                               rf_kinect_joint_name(k));
+            rf_bvh_dispose(&bvh);
+            return err;
+        }
+    }
+    size_t n = bvh.frame_count;
+    rf_vec3 *fk = malloc((bvh.joint_count + 1) * sizeof *fk);
+    *ours = malloc((n * NJ + 1) * sizeof **ours);
+    *tf = malloc((n + 1) * sizeof **tf);
+    if (!fk || !*ours || !*tf) {
+        free(fk), free(*ours), free(*tf);
+        rf_bvh_dispose(&bvh);
+        return rf_error_set(RF_ENOMEM, path, 0, 0, "out of memory");
+    }
+    double unit = rf_bvh_unit_scale(&bvh);
+    for (size_t f = 0; f < n; f++) {
+        rf_bvh_fk(&bvh, f, fk, NULL);
+        (*tf)[f] = t0 + (int64_t)llround((double)f * bvh.frame_time * 1e6);
+        for (int k = 0; k < NJ; k++)
+            (*ours)[f * NJ + k] = rf_vec3_scale(fk[map[k]], (float)unit);
+    }
+    free(fk);
+    rf_bvh_dispose(&bvh);
+    *nf = n;
+    return 0;
+}
+
+/* The live path's joints for the take at path (score_live.c). */
+static int load_live(const char *path, uint64_t id, const char *filter, int lock, rf_vec3 **ours,
+                     int64_t **tf, size_t *nf)
+{
+    rf_take take;
+    int err = rf_take_read_file(&take, path, RF_FMT_UNKNOWN);
+    if (err < 0)
+        return err;
+    err = score_live(&take, id, filter, lock, ours, tf, nf);
+    rf_take_dispose(&take);
+    return err;
+}
+
 static void usage(FILE *fp)
 {
     fprintf(fp,
-            "usage: solve_score EXPORT.bvh REFERENCE [--body N] [--all-states]\n\n"
+            "usage: solve_score EXPORT.bvh REFERENCE [--body N] [--all-states]\n"
+            "       solve_score --live TAKE REFERENCE [--filter SPEC] [--no-foot-lock] ...\n\n"
             "Our FK of a `--rig kinect` BVH against the reference take's joints after one\n"
             "similarity alignment. REFERENCE: any take (a capture: its Tracked joints; a\n"
             "solve_truth truth: every joint). --body N: the N-th body of the reference in\n"
@@ -288,13 +346,17 @@ static void usage(FILE *fp)
             "of a truth: tracked, inferred, lost), as \"state NAME mean p95 samples\" lines,\n"
             "and \"ray STATE along across\": the mean error along the sensor's ray and across it.\n"
             "--frames: also \"frame F mean max\" lines, the error per BVH frame.\n"
+            "--live: score the live path instead of an export: TAKE through the causal\n"
+            "filter chain SPEC (default \"live\", as serve), rf_solve_live_update onto the\n"
+            "kinect rig and the live foot lock (--no-foot-lock: without), frame by frame.\n"
             "Prints key=value lines (cm, cm/s, mm); see bench/solve/README.md.\n");
 }
 
 int main(int argc, char **argv)
 {
     const char *bvh_path = NULL, *ref_path = NULL, *take_path = NULL;
-    int body = 0, tracked = 1, frames = 0;
+    const char *filter = "live";
+    int body = 0, tracked = 1, frames = 0, live = 0, lock = 1;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
             usage(stdout);
@@ -307,6 +369,12 @@ int main(int argc, char **argv)
             take_path = argv[++i];
         } else if (!strcmp(argv[i], "--frames")) {
             frames = 1;
+        } else if (!strcmp(argv[i], "--live")) {
+            live = 1;
+        } else if (!strcmp(argv[i], "--no-foot-lock")) {
+            lock = 0;
+        } else if (!strcmp(argv[i], "--filter") && i + 1 < argc) {
+            filter = argv[++i];
         } else if (argv[i][0] == '-') {
             fprintf(stderr, TOOL ": unknown option %s\n", argv[i]);
             return 2;
@@ -324,15 +392,9 @@ int main(int argc, char **argv)
         return 2;
     }
     char msg[512];
-    rf_bvh bvh;
     rf_take ref;
-    if (rf_bvh_read_file(&bvh, bvh_path) < 0) {
-        fprintf(stderr, TOOL ": %s\n", rf_error_format(msg, sizeof msg));
-        return 1;
-    }
     if (rf_take_read_file(&ref, ref_path, RF_FMT_UNKNOWN) < 0) {
         fprintf(stderr, TOOL ": %s\n", rf_error_format(msg, sizeof msg));
-        rf_bvh_dispose(&bvh);
         return 1;
     }
     uint64_t ids[RF_MAX_BODIES * 8];
@@ -340,27 +402,20 @@ int main(int argc, char **argv)
     if (body < 0 || (size_t)body >= nid) {
         fprintf(stderr, TOOL ": %s has %zu bodies; no body %d\n", ref_path, nid, body);
         rf_take_dispose(&ref);
-        rf_bvh_dispose(&bvh);
         return 1;
     }
-    int map[NJ];
-    for (int k = 0; k < NJ; k++) {
-        map[k] = -1;
-        for (size_t j = 0; j < bvh.joint_count; j++)
-            if (!strcmp(bvh.joints[j].name, rf_kinect_joint_name(k)))
-                map[k] = (int)j;
-        if (map[k] < 0) {
-            fprintf(stderr, TOOL ": %s has no bone %s (export with --rig kinect)\n", bvh_path,
-                    rf_kinect_joint_name(k));
-            rf_take_dispose(&ref);
-            rf_bvh_dispose(&bvh);
-            return 1;
-        }
+    /* Ours: count x NJ joints at times tf, from the BVH or the live path. */
+    rf_vec3 *ours = NULL;
+    int64_t *tf = NULL;
+    size_t nf = 0;
+    if ((live ? load_live(bvh_path, ids[body], filter, lock, &ours, &tf, &nf)
+              : load_bvh(bvh_path, ref.count ? ref.frames[0].t_us : 0, &ours, &tf, &nf)) < 0) {
+        fprintf(stderr, TOOL ": %s\n", rf_error_format(msg, sizeof msg));
+        rf_take_dispose(&ref);
+        return 1;
     }
-    size_t nf = bvh.frame_count, cap = nf * NJ;
-    rf_vec3 *fk = malloc((bvh.joint_count + 1) * sizeof *fk);
-    rf_vec3 *ours = malloc((cap + 1) * sizeof *ours), *src = malloc((cap + 1) * sizeof *src),
-            *dst = malloc((cap + 1) * sizeof *dst);
+    size_t cap = nf * NJ;
+    rf_vec3 *src = malloc((cap + 1) * sizeof *src), *dst = malloc((cap + 1) * sizeof *dst);
     int *joint_of = malloc((cap + 1) * sizeof *joint_of);
     int *state_of = malloc((cap + 1) * sizeof *state_of);
     size_t *frame_of = malloc((cap + 1) * sizeof *frame_of);
@@ -369,36 +424,30 @@ int main(int argc, char **argv)
     if (take_path) {
         if (rf_take_read_file(&noisy, take_path, RF_FMT_UNKNOWN) < 0) {
             fprintf(stderr, TOOL ": %s\n", rf_error_format(msg, sizeof msg));
-            free(fk), free(ours), free(src), free(dst), free(joint_of), free(state_of);
+            free(tf), free(ours), free(src), free(dst), free(joint_of), free(state_of);
             free(frame_of);
             rf_take_dispose(&ref);
-            rf_bvh_dispose(&bvh);
             return 1;
         }
         have_noisy = 1;
     }
     size_t n = 0;
-    int64_t t0 = ref.count ? ref.frames[0].t_us : 0;
     for (size_t f = 0; f < nf; f++) {
-        rf_bvh_fk(&bvh, f, fk, NULL);
-        double unit = rf_bvh_unit_scale(&bvh);
-        int64_t t = t0 + (int64_t)llround((double)f * bvh.frame_time * 1e6);
         for (int k = 0; k < NJ; k++) {
-            ours[f * NJ + k] = rf_vec3_scale(fk[map[k]], (float)unit);
             rf_vec3 p;
-            if (!ref_at(&ref, ids[body], k, t, tracked, &p))
+            if (!ref_at(&ref, ids[body], k, tf[f], tracked, &p))
                 continue;
             src[n] = ours[f * NJ + k];
             dst[n] = p;
             joint_of[n] = k;
             frame_of[n] = f;
-            state_of[n] = have_noisy ? state_at(&noisy, ids[body], k, t) : 0;
+            state_of[n] = have_noisy ? state_at(&noisy, ids[body], k, tf[f]) : 0;
             n++;
         }
     }
     if (n < 10) {
         fprintf(stderr, TOOL ": only %zu joint samples to compare\n", n);
-        free(fk);
+        free(tf);
         free(ours);
         free(src);
         free(dst);
@@ -408,7 +457,6 @@ int main(int argc, char **argv)
         if (have_noisy)
             rf_take_dispose(&noisy);
         rf_take_dispose(&ref);
-        rf_bvh_dispose(&bvh);
         return 1;
     }
     double r[3][3], t[3];
@@ -463,10 +511,10 @@ int main(int argc, char **argv)
         }
         printf("frame %zu %.3f %.3f\n", f, 100 * js / (double)m, 100 * jm);
     }
-    feet(&ref, ids[body], ours, nf, bvh.frame_time, t0, r, t, s);
+    feet(&ref, ids[body], ours, nf, tf, r, t, s);
     free(err);
     free(tmp);
-    free(fk);
+    free(tf);
     free(ours);
     free(src);
     free(dst);
@@ -476,6 +524,5 @@ int main(int argc, char **argv)
     if (have_noisy)
         rf_take_dispose(&noisy);
     rf_take_dispose(&ref);
-    rf_bvh_dispose(&bvh);
     return 0;
 }
