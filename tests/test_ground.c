@@ -469,24 +469,28 @@ static void test_round_trip(void)
     rf_take_dispose(&back);
 }
 
-/* Live: the pose of each frame as VMC out sends it; after the first 3 s
- * (the floor) the feet are held while the detector says they stand. */
-static void live_figures(const char *path, const char *name, int lock)
+/* Live: the pose of each frame as VMC out sends it, from the first frame,
+ * during the contacts the whole-take detector finds (what bench/solve
+ * scores the exports by): the toes held (skate), none in the floor. The
+ * lock before this session had no floor for its first 3 s and let go on
+ * the detector's breaks in a stance: 4.6 cm/s on Ges06. *out: the skate. */
+static void live_figures(const char *path, const char *name, int lock, double *out)
 {
-    rf_take take;
+    rf_take take, ref;
     rf_solve_live *ls;
     rf_footlock_live *fl;
     REQUIRE(rf_take_read_file(&take, path, RF_FMT_UNKNOWN) == 0);
+    REQUIRE(rf_take_read_file(&ref, path, RF_FMT_UNKNOWN) == 0);
+    float plane[4], floor[4];
+    REQUIRE(rf_ground_floor(plane, &ref) >= 0);
+    REQUIRE(rf_ground_contacts(&ref, plane, NULL) > 0);
+    rf_ground_plane_to_export(floor, plane, 0);
     REQUIRE(rf_solve_live_create(&ls, &take.meta, "mecanim", NULL) == 0);
     REQUIRE(rf_footlock_live_create(&fl, 0) == 0);
-    rf_contact_detector *cd = NULL;
-    rf_frame copy;
-    REQUIRE(rf_frame_init(&copy, RF_KJ_COUNT) == 0);
     double travel = 0, time_s = 0, pen = 0;
     rf_vec3 prev[2] = {{0, 0, 0}, {0, 0, 0}};
     uint8_t prev_on = 0;
     int64_t prev_t = 0;
-    float plane[4], floor[4];
     for (size_t f = 0; f < take.count; f++) {
         rf_pose pose;
         uint64_t id = take.frames[f].body_count ? take.frames[f].bodies[0].id : 0;
@@ -495,17 +499,7 @@ static void live_figures(const char *path, const char *name, int lock)
         const rf_rig *rig = rf_solve_live_rig(ls);
         if (lock)
             REQUIRE(rf_footlock_live_apply(fl, rig, &take.frames[f], &take.meta, id, &pose) >= 0);
-        else if (rf_footlock_live_floor(fl, plane) == 0)
-            rf_footlock_live_apply(fl, rig, &take.frames[f], &take.meta, id, &pose);
-        if (!rf_footlock_live_floor(fl, plane))
-            continue;
-        if (!cd) {
-            REQUIRE(rf_contact_detector_create(&cd, plane, NULL) == 0);
-            rf_ground_plane_to_export(floor, plane, 0);
-        }
-        rf_frame_copy(&copy, &take.frames[f]);
-        rf_contact_detector_update(cd, &copy);
-        uint8_t on = copy.bodies[0].contact;
+        uint8_t on = ref.frames[f].body_count ? ref.frames[f].bodies[0].contact : 0;
         rf_vec3 wp[RF_MAX_JOINTS];
         rf_rig_fk(rig, &pose, wp, NULL);
         for (int k = 0; k < 2; k++) {
@@ -525,27 +519,39 @@ static void live_figures(const char *path, const char *name, int lock)
     double skate = time_s > 0 ? 100 * travel / time_s : 0;
     printf("  live %-21s %s: toe skate %.2f cm/s over %.1f foot-seconds, penetration %.1f mm\n",
            name, lock ? "locked" : "free  ", skate, time_s, pen);
+    CHECK(time_s > 1.0);
     if (lock) {
-        CHECK(time_s > 1.0);
         CHECK(skate <= 1.0);
         CHECK(pen <= 5.0);
     }
-    rf_contact_detector_free(cd);
-    rf_frame_dispose(&copy);
     rf_footlock_live_free(fl);
     rf_solve_live_free(ls);
     rf_take_dispose(&take);
+    rf_take_dispose(&ref);
+    if (out)
+        *out = skate;
 }
 
 static void test_live(void)
 {
     char path[512];
-    test_data_path(path, sizeof path, "Ges01_wavehand.csv");
-    live_figures(path, "Ges01 (tests/data)", 0);
-    live_figures(path, "Ges01 (tests/data)", 1);
-    if (test_shared_path(path, sizeof path, "kinect2_csv/Ges06_chickenwing.csv")) {
-        live_figures(path, "Ges06_chickenwing", 0);
-        live_figures(path, "Ges06_chickenwing", 1);
+    static const char *const fixtures[] = {"Ges01_wavehand.csv", "Ges06_chickenwing.csv"};
+    for (size_t i = 0; i < 2; i++) {
+        test_data_path(path, sizeof path, fixtures[i]);
+        double free_skate = 0, held = 1e9;
+        live_figures(path, fixtures[i], 0, &free_skate);
+        live_figures(path, fixtures[i], 1, &held);
+        CHECK(held < 0.5 * free_skate); /* the lock does the holding */
+    }
+    /* Every shared capture with feet in contact (standing, frontal). */
+    static const char *const shared[] = {"Ges01_wavehand",  "Ges02_balancinghands",
+                                         "Ges03_drawlines", "Ges04_comehere",
+                                         "Ges05_demopoint", "Ges06_chickenwing"};
+    for (size_t i = 0; i < sizeof shared / sizeof shared[0]; i++) {
+        char rel[96];
+        snprintf(rel, sizeof rel, "kinect2_csv/%s.csv", shared[i]);
+        if (test_shared_path(path, sizeof path, rel))
+            live_figures(path, shared[i], 1, NULL);
     }
 }
 

@@ -80,10 +80,13 @@ RF_EXTERN int rf_footlock_apply(rf_motion *m, uint8_t *contact, int mirror, cons
 
 /**
  * Live (VMC out, the viewer): the same lock one solved pose at a time. The
- * floor is the source's (meta->has_floor), else fitted to the feet of the
- * first 3 s and then held (no lock before); contacts from the causal
- * detector (ground.h); a foot locks where it lands, lets go over 4 frames
- * and never goes below the floor. The root is not moved.
+ * floor is the source's (meta->has_floor), else fitted to the feet seen so
+ * far (from the first third of a second), refined over the first 3 s and
+ * then held; contacts from the causal detector (ground.h); a foot locks at
+ * the mean of its first 8 samples in contact, is held through breaks of
+ * the contact while it stays at its place (lets go, over 4 frames, once
+ * it rises 3 cm or moves 8 cm), and never goes below the floor. The root is
+ * not moved.
  */
 typedef struct rf_footlock_live rf_footlock_live;
 

@@ -13,23 +13,14 @@
 #include "reflecta/ground.h"
 #include "reflecta/kinect.h"
 #include "reflecta/skeleton.h"
+#include "footlock_priv.h"
 
 /* Metres (or m/s) that decide whether a contact is held (leg_locks). */
-#define DRIFT        0.03f   /* a foot that moves further glides from place to place */
-#define SCATTER      0.15f   /* one that strays this far from that is not held */
-#define GLIDE_MAX    0.10f   /* nor one that would glide faster (m/s): a step */
-#define OUT_OF_REACH 0.15f   /* nor a lock this far beyond the leg's reach */
-#define REACH        0.9995f /* of the leg's length: the knee never quite straight */
-#define SLIDE_US     250000  /* a sliding foot follows its mean over +-0.25 s */
-/* A lock lets go, smoothly, of a solved ankle (its mean over +-SOFT_SPAN
- * samples) that leaves it across the floor by SOFT_FROM to SOFT_TO (m): a
- * foot that starts its step before the contact ends (heel off, a late
- * detection) or a contact that was no stance is followed, so a lock
- * removes only what is smaller: noise and skate. */
-#define SOFT_FROM 0.03f
-#define SOFT_TO   0.08f
-#define SOFT_SPAN 2
-
+#define DRIFT        0.03f  /* a foot that moves further glides from place to place */
+#define SCATTER      0.15f  /* one that strays this far from that is not held */
+#define GLIDE_MAX    0.10f  /* nor one that would glide faster (m/s): a step */
+#define OUT_OF_REACH 0.15f  /* nor a lock this far beyond the leg's reach */
+#define SLIDE_US     250000 /* a sliding foot follows its mean over +-0.25 s */
 void rf_footlock_options_init(rf_footlock_options *opt)
 {
     opt->release = 4;
@@ -58,12 +49,6 @@ void rf_footlock_contacts(uint8_t *out, const rf_motion *m, const rf_take *take)
     }
 }
 
-/* The bones of one leg. */
-typedef struct {
-    int up, low, foot, toe; /* bone indices; up < 0: no leg */
-    float a, b;             /* upper and lower leg lengths */
-} leg;
-
 static int find_joint_bone(const rf_rig *rig, int joint)
 {
     for (size_t i = 0; i < rig->count; i++)
@@ -72,7 +57,7 @@ static int find_joint_bone(const rf_rig *rig, int joint)
     return -1;
 }
 
-static leg leg_of(const rf_rig *rig, int side)
+leg rf__footlock_leg_of(const rf_rig *rig, int side)
 {
     leg l = {-1, -1, -1, -1, 0, 0};
     if (!rig->kinect)
@@ -94,21 +79,6 @@ static leg leg_of(const rf_rig *rig, int side)
     return l;
 }
 
-typedef struct {
-    const float *plane;
-    rf_vec3 n;
-} floor_ctx;
-
-static float height(const floor_ctx *fc, rf_vec3 p)
-{
-    return rf_vec3_dot(fc->n, p) + fc->plane[3];
-}
-
-static rf_vec3 on_floor(const floor_ctx *fc, rf_vec3 p)
-{
-    return rf_vec3_sub(p, rf_vec3_scale(fc->n, height(fc, p)));
-}
-
 static int cmp_float(const void *a, const void *b)
 {
     float x = *(const float *)a, y = *(const float *)b;
@@ -122,28 +92,10 @@ static float percentile(float *v, size_t n, float q)
     return v[k < n ? k : n - 1];
 }
 
-/* Per leg and sample: FK of the ankle, the foot's world rotation, the toe
- * offset from the ankle, the hip. */
-typedef struct {
-    rf_vec3 ankle, hip;
-    rf_quat foot_rot;
-    /* the target */
-    rf_vec3 target;
-    rf_quat target_rot;
-    float w;    /* lock weight 0..1 */
-    int active; /* IK to run */
-} leg_sample;
-
 static void fk_sample(const rf_motion *m, size_t i, rf_pose *pose, rf_vec3 *wp, rf_quat *wr)
 {
     rf_motion_pose(m, i, pose);
     rf_rig_fk(&m->rig, pose, wp, wr);
-}
-
-static float smoothstep(float x)
-{
-    x = x < 0 ? 0 : x > 1 ? 1 : x;
-    return x * x * (3 - 2 * x);
 }
 
 /* The smallest t >= 0 with |D + up t| = r, from dn = D . up and
@@ -156,8 +108,8 @@ static float lift_root(float dn, float disc)
 }
 
 /* Two-bone IK of leg l of sample i towards s->target, s->target_rot. */
-static void ik_leg(const rf_rig *rig, rf_quat *local, const leg *l, const leg_sample *s,
-                   const rf_vec3 *wp, const rf_quat *wr, rf_vec3 up)
+void rf__footlock_ik(const rf_rig *rig, rf_quat *local, const leg *l, const leg_sample *s,
+                     const rf_vec3 *wp, const rf_quat *wr, rf_vec3 up)
 {
     rf_vec3 H = wp[l->up], K = wp[l->low], A = wp[l->foot];
     rf_quat Wp = wr[rig->bones[l->up].parent], Wu = wr[l->up], Wl = wr[l->low];
@@ -222,7 +174,8 @@ static void ik_leg(const rf_rig *rig, rf_quat *local, const leg *l, const leg_sa
 }
 
 /* The lowest height of a foot with its ankle at p turned by r. */
-static float foot_low(const floor_ctx *fc, const rf_rig *rig, const leg *l, rf_vec3 p, rf_quat r)
+float rf__footlock_foot_low(const floor_ctx *fc, const rf_rig *rig, const leg *l, rf_vec3 p,
+                            rf_quat r)
 {
     float ha = height(fc, p);
     float ht = height(fc, rf_vec3_add(p, rf_quat_rotate(r, rig->bones[l->toe].offset)));
@@ -241,14 +194,6 @@ static rf_vec3 floor_median(const floor_ctx *fc, const leg_sample *s, size_t n, 
         med[c] = percentile(tmp, n, 0.5f);
     }
     return on_floor(fc, rf_vec3_make(med[0], med[1], med[2]));
-}
-
-/* How much of a lock holds an ankle at p whose lock is at q across the
- * floor: 1 within SOFT_FROM, 0 beyond SOFT_TO. */
-static float soft_hold(const floor_ctx *fc, rf_vec3 p, rf_vec3 q)
-{
-    float d = rf_vec3_distance(on_floor(fc, p), on_floor(fc, q));
-    return 1.0f - smoothstep((d - SOFT_FROM) / (SOFT_TO - SOFT_FROM));
 }
 
 /* A lock's place across the floor: p0 until sample i0, p1 from i1, in
@@ -385,7 +330,7 @@ static int leg_locks(const rf_motion *m, const leg *l, uint8_t *contact, uint8_t
             tmp[i] = height(fc, s[a + i].ankle);
         float ank_h = percentile(tmp, k, 0.2f);
         for (size_t i = 0; i < k; i++)
-            tmp[i] = foot_low(fc, &m->rig, l, s[a + i].ankle, s[a + i].foot_rot);
+            tmp[i] = rf__footlock_foot_low(fc, &m->rig, l, s[a + i].ankle, s[a + i].foot_rot);
         float low = percentile(tmp, k, 0.2f);
         if (low > max_off) { /* the solved foot does not stand there: no lock */
             a = drop_run(contact, a, b, bit);
@@ -504,7 +449,7 @@ int rf_footlock_apply(rf_motion *m, uint8_t *contact, int mirror, const float pl
     if (stats)
         *stats = st;
     size_t n = m->count;
-    leg legs[2] = {leg_of(&m->rig, RF_LEFT), leg_of(&m->rig, RF_RIGHT)};
+    leg legs[2] = {rf__footlock_leg_of(&m->rig, RF_LEFT), rf__footlock_leg_of(&m->rig, RF_RIGHT)};
     if (n == 0 || (legs[0].up < 0 && legs[1].up < 0))
         return 0;
     floor_ctx fc = {plane, rf_vec3_make(plane[0], plane[1], plane[2])};
@@ -598,7 +543,7 @@ int rf_footlock_apply(rf_motion *m, uint8_t *contact, int mirror, const float pl
                 ls.target = wp[l->foot];
                 ls.target_rot = wr[l->foot];
             }
-            float low = foot_low(&fc, &m->rig, l, ls.target, ls.target_rot);
+            float low = rf__footlock_foot_low(&fc, &m->rig, l, ls.target, ls.target_rot);
             int lift = low < o.clearance - 1e-5f;
             if (lift) {
                 ls.target = rf_vec3_add(ls.target, rf_vec3_scale(fc.n, o.clearance - low));
@@ -610,7 +555,7 @@ int rf_footlock_apply(rf_motion *m, uint8_t *contact, int mirror, const float pl
                 continue;
             if (changed)
                 fk_sample(m, i, pose, wp, wr);
-            ik_leg(&m->rig, m->local + i * m->rig.count, l, &ls, wp, wr, fc.n);
+            rf__footlock_ik(&m->rig, m->local + i * m->rig.count, l, &ls, wp, wr, fc.n);
             changed = 1;
         }
     }
@@ -623,134 +568,4 @@ out:
     if (stats && err == 0)
         *stats = st;
     return err;
-}
-
-/* ---- live: one pose at a time ---- */
-
-#define LIVE_FLOOR_US 3000000 /* the floor from the first 3 s, then held */
-#define LIVE_RELEASE  4       /* frames a lock takes to let go */
-
-struct rf_footlock_live {
-    int mirror;
-    rf_floor_fit *fit;
-    int have_floor;
-    int64_t t0;
-    int started;
-    float plane[4]; /* capture space */
-    float floor[4]; /* the rig's frame */
-    rf_contact_detector *cd;
-    rf_frame copy;
-    struct {
-        int locked, release;
-        rf_vec3 target;
-        rf_quat rot;
-    } leg[2];
-};
-
-int rf_footlock_live_create(rf_footlock_live **out, int mirror)
-{
-    rf_footlock_live *fl = calloc(1, sizeof *fl);
-    if (!fl || rf_floor_fit_create(&fl->fit) < 0 || rf_frame_init(&fl->copy, RF_KJ_COUNT) < 0) {
-        if (fl)
-            rf_floor_fit_free(fl->fit);
-        free(fl);
-        return rf_error_set(RF_ENOMEM, NULL, 0, 0, "out of memory for the foot lock");
-    }
-    fl->mirror = mirror;
-    *out = fl;
-    return 0;
-}
-
-void rf_footlock_live_free(rf_footlock_live *fl)
-{
-    if (!fl)
-        return;
-    rf_floor_fit_free(fl->fit);
-    rf_contact_detector_free(fl->cd);
-    rf_frame_dispose(&fl->copy);
-    free(fl);
-}
-
-int rf_footlock_live_floor(const rf_footlock_live *fl, float plane[4])
-{
-    if (fl->have_floor)
-        memcpy(plane, fl->plane, sizeof fl->plane);
-    return fl->have_floor;
-}
-
-int rf_footlock_live_apply(rf_footlock_live *fl, const rf_rig *rig, const rf_frame *frame,
-                           const rf_take_meta *meta, uint64_t body_id, rf_pose *pose)
-{
-    if (meta->joint_set != RF_JOINTS_KINECT2 || !(frame->flags & RF_FRAME_BODY) ||
-        frame->joint_count_ != RF_KJ_COUNT)
-        return 0;
-    /* The floor: the source's, else the first seconds' feet, then held. */
-    if (!fl->have_floor) {
-        if (!fl->started) {
-            fl->started = 1;
-            fl->t0 = frame->t_us;
-        }
-        if (meta->has_floor) {
-            memcpy(fl->plane, meta->floor, sizeof fl->plane);
-            fl->have_floor = 1;
-        } else {
-            if (rf_floor_fit_add(fl->fit, frame, meta) < 0)
-                return RF_ENOMEM;
-            if (frame->t_us - fl->t0 >= LIVE_FLOOR_US &&
-                rf_floor_fit_solve(fl->fit, fl->plane) == 0)
-                fl->have_floor = 1;
-        }
-        if (!fl->have_floor)
-            return 0;
-        rf_ground_plane_to_export(fl->floor, fl->plane, fl->mirror);
-        if (rf_contact_detector_create(&fl->cd, fl->plane, NULL) < 0)
-            return RF_ENOMEM;
-    }
-    rf_frame_copy(&fl->copy, frame);
-    rf_contact_detector_update(fl->cd, &fl->copy);
-    uint8_t contact = 0;
-    for (uint32_t b = 0; b < fl->copy.body_count; b++)
-        if (fl->copy.bodies[b].id == body_id)
-            contact = fl->copy.bodies[b].contact;
-    floor_ctx fc = {fl->floor, rf_vec3_make(fl->floor[0], fl->floor[1], fl->floor[2])};
-    rf_vec3 wp[RF_MAX_JOINTS];
-    rf_quat wr[RF_MAX_JOINTS];
-    int applied = 0;
-    for (int k = 0; k < 2; k++) {
-        leg l = leg_of(rig, k);
-        if (l.up < 0)
-            continue;
-        int perf = fl->mirror ? 1 - k : k;
-        int on = (contact & (perf == RF_LEFT ? RF_CONTACT_LEFT : RF_CONTACT_RIGHT)) != 0;
-        rf_rig_fk(rig, pose, wp, wr);
-        leg_sample ls;
-        ls.ankle = wp[l.foot];
-        ls.foot_rot = wr[l.foot];
-        if (on && !fl->leg[k].locked) {
-            fl->leg[k].locked = 1;
-            fl->leg[k].target = ls.ankle;
-            fl->leg[k].rot = ls.foot_rot;
-        } else if (!on && fl->leg[k].locked) {
-            fl->leg[k].locked = 0;
-            fl->leg[k].release = LIVE_RELEASE;
-        }
-        float w = fl->leg[k].locked ? 1.0f
-                  : fl->leg[k].release > 0
-                      ? smoothstep((float)fl->leg[k].release-- / (float)(LIVE_RELEASE + 1))
-                      : 0.0f;
-        w *= soft_hold(&fc, ls.ankle, fl->leg[k].target);
-        ls.target = rf_vec3_lerp(ls.ankle, fl->leg[k].target, w);
-        ls.target_rot = rf_quat_slerp(ls.foot_rot, fl->leg[k].rot, w);
-        float low = foot_low(&fc, rig, &l, ls.target, ls.target_rot);
-        if (low < 0) { /* never below the floor, the lock included */
-            ls.target = rf_vec3_add(ls.target, rf_vec3_scale(fc.n, -low));
-            if (fl->leg[k].locked)
-                fl->leg[k].target = ls.target;
-        }
-        if (w <= 0 && low >= 0)
-            continue;
-        ik_leg(rig, pose->local, &l, &ls, wp, wr, fc.n);
-        applied = 1;
-    }
-    return applied;
 }

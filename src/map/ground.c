@@ -11,6 +11,7 @@
 #include "reflecta/error.h"
 #include "reflecta/sys/error.h"
 #include "reflecta/kinect.h"
+#include "ground_priv.h"
 
 #define FIT_MIN_FEET     5
 #define FIT_UP_MAX_DEG   30.0  /* a body up further from the camera's +Y is not trusted */
@@ -405,6 +406,11 @@ int rf_contact_detector_create(rf_contact_detector **out, const float plane[4],
 void rf_contact_detector_free(rf_contact_detector *cd)
 {
     free(cd);
+}
+
+void rf__contact_detector_set_plane(rf_contact_detector *cd, const float plane[4])
+{
+    memcpy(cd->plane, plane, sizeof cd->plane);
 }
 
 static cd_slot *cd_find(rf_contact_detector *cd, uint64_t id, int64_t t)
