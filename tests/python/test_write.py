@@ -34,7 +34,21 @@ SAME_AS_COMMAND = [
     ("ntu_pose.skeleton", ".csv", {"csv_style": "wide"}, ["--csv-style", "wide"]),
     ("one_body.skeleton", ".mocap", {"legacy": True}, ["--legacy"]),
     ("livelinkface_small.csv", ".json", {}, []),
+    ("two_bodies.skeleton", ".mocap", {}, []),
+    ("Ges01_wavehand.csv", ".glb", {"rig": "mixamo"}, ["--rig", "mixamo"]),
+    ("Ges01_wavehand.csv", ".fbx", {"mesh": "none"}, ["--mesh", "none"]),
+    ("Ges01_wavehand.csv", ".vrm", {}, []),
+    ("Ges01_wavehand.csv", ".vrma", {"fps": 30}, ["--fps", "30"]),
 ]  # fmt: skip
+# Every output format the command writes is among them (the format list of its help).
+OUTPUTS = {".mocap", ".csv", ".json", ".bvh", ".anim", ".gltf", ".glb", ".fbx", ".vrm", ".vrma"}
+
+
+def test_every_output_format_is_compared():
+    assert {ext for _, ext, _, _ in SAME_AS_COMMAND} == OUTPUTS
+    out = run("convert", "--help").stdout.split("\nout:\n", 1)[1].split("\n--", 1)[0]
+    listed = {line.split()[0] for line in out.splitlines() if line.startswith("  .")}
+    assert listed == OUTPUTS, listed
 
 
 @pytest.mark.parametrize("name,ext,kw,args", SAME_AS_COMMAND)
