@@ -173,7 +173,8 @@ static void test_hello_control_record(void)
     REQUIRE(rf_protocol_encode(&data, &len, 0, &m, NULL, NULL) == 0);
     CHECK(rf_protocol_decode(&out, NULL, data + 4, len - 4) == 0);
     free(data);
-    CHECK(out.kind == RF_MSG_CONTROL && out.control.type == RF_CONTROL_SEEK);
+    CHECK(out.kind == RF_MSG_CONTROL);
+    CHECK(out.control.type == RF_CONTROL_SEEK);
     CHECK(out.control.t_us == 2500000);
     rf_message_init(&m, RF_MSG_PLAYBACK);
     m.playback.paused = 1;
@@ -184,9 +185,12 @@ static void test_hello_control_record(void)
     REQUIRE(rf_protocol_encode(&data, &len, 0, &m, NULL, NULL) == 0);
     CHECK(rf_protocol_decode(&out, NULL, data + 4, len - 4) == 0);
     free(data);
-    CHECK(out.kind == RF_MSG_PLAYBACK && out.playback.paused == 1);
-    CHECK(out.playback.t_us == 2534046 && out.playback.stream_us == 38535000);
-    CHECK(out.playback.duration_us == 5166934 && out.playback.start_us == 0);
+    CHECK(out.kind == RF_MSG_PLAYBACK);
+    CHECK(out.playback.paused == 1);
+    CHECK(out.playback.t_us == 2534046);
+    CHECK(out.playback.stream_us == 38535000);
+    CHECK(out.playback.duration_us == 5166934);
+    CHECK(out.playback.start_us == 0);
 
     rf_message_init(&m, RF_MSG_RECORD);
     m.record.type = RF_RECORD_STOPPED;
