@@ -54,7 +54,8 @@ outputs=$(find "$work/out2" -name '*.fbx' | wc -l)
 {
     echo "# Batch conversion benchmark results"
     echo
-    echo "Produced by \`bench/batch/run.sh\` (see README.md). Do not edit by hand: run it again."
+    echo "Produced by \`bench/batch/run.sh\` (see README.md). Do not edit by hand: run it again:"
+    echo "\`bash bench/batch/run.sh BUILD_DIR\` (a RelWithDebInfo or Release build, on an idle machine)."
     echo
     echo "- date: $(date -u '+%Y-%m-%d %H:%M UTC')"
     echo "- machine: $(nproc) CPUs, $(uname -sr); load average before the runs: $load"
