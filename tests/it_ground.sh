@@ -20,8 +20,9 @@
 #     truth 01_01 made Kinect-like by bench/solve's solve_truth, seen from
 #     0 and 90 degrees): the floor found within 2 degrees of the truth's,
 #     and the default export's feet during the truth's contacts skating at
-#     most 6 cm/s (the synthetic's hidden, displaced feet; 1 cm/s is the
-#     target on the standing captures).
+#     most 6 cm/s and no more than the truth's own Foot joints do then (a
+#     walk's feet roll and turn within a contact: 6.3 cm/s on cmu_01_01;
+#     1 cm/s is the target on the standing captures).
 # Exit 77 (skip) only when Blender or protoc is absent and nothing failed.
 set -u
 BIN=${RF_BIN:?RF_BIN not set}
@@ -227,21 +228,30 @@ if [ -f "$SHARED/bvh/cmu_01_01.bvh" ] && [ -x "$TRUTHGEN" ] && [ -x "$SCORE" ]; 
             ! "$BIN" convert -q "$t.mocap" "$t.json" --contacts ||
             ! "$BIN" convert -q "$t.truth.mocap" "$t.truth.json" --contacts ||
             ! "$BIN" convert -q "$t.mocap" "$t.bvh" --rig kinect ||
-            ! "$SCORE" "$t.bvh" "$t.truth.mocap" >"$t.score"; then
+            ! "$SCORE" "$t.bvh" "$t.truth.mocap" >"$t.score" ||
+            ! "$BIN" convert -q "$t.truth.mocap" "$t.own.bvh" --rig kinect --filter none \
+                --no-foot-lock ||
+            ! "$SCORE" "$t.own.bvh" "$t.truth.mocap" >"$t.own.score"; then
             echo "FAIL: the moving performer at $v degrees (see $t.log)"
             fail=1
             continue
         fi
-        python3 - "$t.json" "$t.truth.json" "$(get "$t.score" skate_cms)" "$v" <<'PY' || fail=1
+        python3 - "$t.json" "$t.truth.json" "$(get "$t.score" skate_cms)" "$v" \
+            "$(get "$t.own.score" skate_cms)" <<'PY' || fail=1
 import json, math, sys
 a = json.load(open(sys.argv[1]))["meta"]["floor"]
 b = json.load(open(sys.argv[2]))["meta"]["floor"]
 deg = math.degrees(math.acos(max(-1.0, min(1.0, sum(x * y for x, y in zip(a[:3], b[:3]))))))
-skate = float(sys.argv[3])
-ok = deg <= 2.0 and skate <= 6.0
+skate, own = float(sys.argv[3]), float(sys.argv[5])
+# A walking performer's feet roll and turn while the detector calls them in
+# contact: the truth's own Foot joints travel `own` cm/s then (6.3 on
+# cmu_01_01). The export, from the noisy take, must hold them no worse
+# than that (the lock adds no travel of its own, whatever the view), and
+# within 6 cm/s (without the lock: 10 at 90 degrees).
+ok = deg <= 2.0 and own > 0 and skate <= min(own, 6.0)
 print("%s moving performer, %s degrees: floor %.2f degrees from the truth's (at most 2), feet "
-      "skate %.2f cm/s during the truth's contacts (at most 6)" %
-      ("ok  " if ok else "FAIL", sys.argv[4], deg, skate))
+      "skate %.2f cm/s during the truth's contacts (at most 6 and the truth's own %.2f)" %
+      ("ok  " if ok else "FAIL", sys.argv[4], deg, skate, own))
 sys.exit(0 if ok else 1)
 PY
     done
