@@ -94,8 +94,7 @@ check(up and len(hi) >= 0.8 * len(up),
 low = [x for x in s if x["t"] > 0.2 and not any(a for (tt, a) in above if abs(tt - x["t"]) < 0.4)]
 check(low and all(x["top"] >= head - 6 for x in low),
       "and not while it is down (%d images)" % len(low))
-# (the last frames may miss the page when the server exits: docs/web.md)
-check(res["gaps"] == 0 and res["frames"] >= len(rows) - 2,
+check(res["gaps"] == 0 and res["frames"] == len(rows),
       "the page got every frame (%d of %d, %d gaps)" % (res["frames"], len(rows), res["gaps"]))
 # The images back in the .y4m: 640x360 4:4:4, at the take's pace.
 data = open(y4m, "rb").read(200)

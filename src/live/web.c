@@ -29,6 +29,8 @@
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
+#include <linux/sockios.h>
+#include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <time.h>
 #include <unistd.h>
@@ -63,6 +65,7 @@ struct rf_web {
     atomic_int stop;
     atomic_int ending;   /* rf__web_close has begun: no new WebSockets */
     atomic_int sessions; /* WebSockets open (established, not yet closed) */
+    atomic_ullong moved; /* records written to browsers and messages read from them */
     atomic_ullong refused;
     pthread_mutex_t lock;
     web_pending pending[WEB_PENDING];
@@ -415,10 +418,22 @@ static int callback_ws(struct lws *wsi, enum lws_callback_reasons reason, void *
     case LWS_CALLBACK_ESTABLISHED:
         return session_open(w, wsi, ss) < 0 ? -1 : 0;
     case LWS_CALLBACK_RECEIVE:
+        atomic_fetch_add(&w->moved, 1);
         return bridge_receive(w, ss, in, len, lws_is_first_fragment(wsi),
                               lws_is_final_fragment(wsi));
     case LWS_CALLBACK_SERVER_WRITEABLE:
         if (ss->closing && !ss->out_ready && !bridge_next_tail(ss)) {
+            /* Everything went to the kernel; the close waits until the
+             * browser has taken it too: closing a socket with the
+             * browser's images unread resets it, and the kernel then
+             * drops what the browser has not received (a slow browser
+             * lost its last frames). The browser's bytes meanwhile are
+             * read and dropped; rf__web_close bounds the wait. */
+            int queued = 0;
+            if (ioctl(lws_get_socket_fd(wsi), SIOCOUTQ, &queued) == 0 && queued > 0) {
+                lws_set_timer_usecs(wsi, 20000);
+                return 0;
+            }
             /* A close frame, not a reset: what went before reaches the page. */
             lws_close_reason(wsi, LWS_CLOSE_STATUS_NORMAL, (unsigned char *)"stream ended", 12);
             return -1;
@@ -426,6 +441,7 @@ static int callback_ws(struct lws *wsi, enum lws_callback_reasons reason, void *
         if (ss->out_ready) {
             if (lws_write(wsi, ss->out + LWS_PRE, ss->out_len, LWS_WRITE_BINARY) < (int)ss->out_len)
                 return -1;
+            atomic_fetch_add(&w->moved, 1);
             ss->out_ready = 0;
             ss->out_len = 0;
             if (ss->raw)
@@ -433,6 +449,9 @@ static int callback_ws(struct lws *wsi, enum lws_callback_reasons reason, void *
             else
                 lws_callback_on_writable(wsi); /* closing */
         }
+        return 0;
+    case LWS_CALLBACK_TIMER:
+        lws_callback_on_writable(wsi); /* closing: is the kernel's queue empty now? */
         return 0;
     case LWS_CALLBACK_CLOSED:
         if (ss->counted) {
@@ -753,8 +772,10 @@ unsigned long long rf__web_refused(const rf_web *w)
     return w ? atomic_load((atomic_ullong *)&w->refused) : 0;
 }
 
-/* The bounded wait of rf__web_close for the browsers' last frames. */
-#define WEB_DRAIN_NS 2000000000LL
+/* The wait of rf__web_close for the browsers' last frames: 2 s after the
+ * last record that went out to a browser or came in from one, 20 s at most. */
+#define WEB_DRAIN_NS     2000000000LL
+#define WEB_DRAIN_MAX_NS 20000000000LL
 
 static long long web_now_ns(void)
 {
@@ -770,7 +791,8 @@ void rf__web_close(rf_web *w)
     if (w->thread_running) {
         /* The loop has closed its ends: each bridge sends what the loop
          * wrote before, then a close frame, and the WebSocket closes. The
-         * thread runs on until they all have (2 s at most), so a stream
+         * thread runs on until they all have (2 s after the last record either
+         * way, 20 s at most), so a stream
          * that ends with the server reaches the browsers whole. The loop's
          * ends it never took are closed first, for their bridges to end. */
         atomic_store(&w->ending, 1);
@@ -779,10 +801,18 @@ void rf__web_close(rf_web *w)
             close(w->pending[i].fd);
         w->npending = 0;
         pthread_mutex_unlock(&w->lock);
-        long long until = web_now_ns() + WEB_DRAIN_NS;
+        long long start = web_now_ns(), until = start + WEB_DRAIN_NS;
+        unsigned long long moved = atomic_load(&w->moved);
         while (atomic_load(&w->sessions) > 0 && web_now_ns() < until) {
             struct timespec nap = {0, 5000000};
             nanosleep(&nap, NULL);
+            unsigned long long now_moved = atomic_load(&w->moved);
+            if (now_moved != moved) { /* a slow browser, still taking its frames */
+                moved = now_moved;
+                until = web_now_ns() + WEB_DRAIN_NS;
+                if (until > start + WEB_DRAIN_MAX_NS)
+                    until = start + WEB_DRAIN_MAX_NS;
+            }
         }
         atomic_store(&w->stop, 1);
         lws_cancel_service(w->ctx);
