@@ -243,6 +243,29 @@ feet() {
     done
 }
 
+# live: the live path (solve_score --live: the causal chain, rf_solve_live_update and the
+# live foot lock, as VMC out runs them) beside the whole-take default export, on the
+# shared captures and the synthetic takes (body 1). ROWS: "NAME INPUT REFERENCE".
+live() {
+    echo "| take | whole take: default export | live (\`live\` chain) | live, \`--filter none\` | live - whole (mean) | live skate (cm/s) | live penetration (mm) | whole skate / penetration |"
+    echo "|---|---:|---:|---:|---:|---:|---:|---:|"
+    while read -r n in ref; do
+        local w="$work/$n.now.default.bvh.score" l="$work/$n.live.score" z="$work/$n.live0.score"
+        [ -f "$w" ] || w="$work/$n.now.default.body1.bvh.score"
+        "$score" --live "$in" "$ref" >"$l" 2>>"$work/score.log" || continue
+        "$score" --live --filter none "$in" "$ref" >"$z" 2>>"$work/score.log" || continue
+        local wm wp
+        wm=$([ -f "$w" ] && get "$w" mean_cm || echo n/a)
+        wp=$([ -f "$w" ] && get "$w" p95_cm || echo n/a)
+        printf "| %s | %s / %s | %.2f / %.2f | %.2f / %.2f | %s | %s | %s | %s / %s |\n" "$n" \
+            "$wm" "$wp" "$(get "$l" mean_cm)" "$(get "$l" p95_cm)" "$(get "$z" mean_cm)" \
+            "$(get "$z" p95_cm)" \
+            "$(awk -v a="$(get "$l" mean_cm)" -v b="$wm" 'BEGIN { if (b == "n/a") print "n/a"; else printf "%+.2f", a - b }')" \
+            "$(get "$l" skate_cms)" "$(get "$l" penetration_mm)" \
+            "$([ -f "$w" ] && get "$w" skate_cms)" "$([ -f "$w" ] && get "$w" penetration_mm)"
+    done
+}
+
 cost=""
 if [ -x "$build/bench/bench_solve" ]; then
     cost=$("$build/bench/bench_solve" "$root/tests/data/Ges01_wavehand.csv" --reps "${RF_BENCH_REPS:-20}" 2>&1 || true)
@@ -364,6 +387,20 @@ higher above the floor it is than the captured Foot joint (a foot that floats wh
 capture's stands). Issue targets: skate at most 1 cm/s, penetration at most 5 mm.
 
 $(feet)
+
+## Live (VMC out, \`LiveSolver\`): the live solve and the live foot lock
+
+\`solve_score --live\` (README.md): the take through the causal \`live\` chain (as \`serve\`
+runs it; \`--filter none\`: the solve alone), \`rf_solve_live_update\` onto the kinect rig and
+the live foot lock, one frame at a time, scored as the exports are (mean / p95 cm; feet during
+the whole-take detector's contacts). Issue target: the same feet figures as the whole take, the
+error within 0.3 cm of it.
+
+$(for f in "${captures[@]}"; do echo "$(basename "$f" .csv) $f $f"; done | live)
+
+Synthetic takes (true error, body 1):
+
+$(for s in "${syn[@]}"; do read -r name bvh view variant <<<"$s"; echo "$name $work/$name.mocap $work/$name.truth.mocap"; done | live)
 
 ## Cost per frame (bench_solve, \`tests/data/Ges01_wavehand.csv\`)
 
