@@ -101,7 +101,12 @@ def test_client_controls_recording(tmp):
     started = next(e for e in c.events if e.type == "started")
     assert started.path.endswith("from_python.mocap")
     take = reflecta.read(tmp / "from_python.mocap")
-    assert 40 <= take.frame_count <= 75, take.frame_count
+    stopped = next(e for e in c.events if e.type == "stopped")
+    assert take.frame_count == stopped.frames, (take.frame_count, stopped.frames)
+    # 45 frames were read between start and stop, but a client that lags the
+    # stream (a loaded machine) sends start late in stream time: the take holds
+    # at least the 15 frames read after the mark, which is in it.
+    assert 15 <= take.frame_count <= 75, take.frame_count
     assert len(rest) > 0
 
 
