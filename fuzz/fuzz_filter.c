@@ -49,14 +49,18 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     rf_chain *chain = NULL;
     if (rf_chain_parse(&chain, spec, &meta) != 0)
         return 0;
-    char canon[2048];
-    snprintf(canon, sizeof canon, "%s", rf_chain_spec(chain));
+    size_t len = strlen(rf_chain_spec(chain));
+    char *canon = malloc(len + 1);
+    if (!canon)
+        abort();
+    memcpy(canon, rf_chain_spec(chain), len + 1);
     rf_chain *again = NULL;
     if (rf_chain_parse(&again, canon, &meta) != 0)
         abort(); /* the canonical form must parse */
     if (strcmp(rf_chain_spec(again), canon) != 0)
         abort(); /* and be a fixed point */
     rf_chain_free(again);
+    free(canon);
 
     rf_frame f;
     if (rf_frame_init(&f, meta.joint_count) == 0) {

@@ -155,6 +155,36 @@ static int canonical_is(const char *spec, const char *want)
     return ok;
 }
 
+/* The canonical form of a long chain is whole and reads back as itself
+ * (fuzz_filter found a 16-stage chain whose form was cut at 1023 characters). */
+static int round_trips(const char *spec)
+{
+    rf_chain *c = NULL, *again = NULL;
+    if (rf_chain_parse(&c, spec, NULL) < 0) {
+        fprintf(stderr, "spec \"%s\": %s\n", spec, rf_error_last()->message);
+        return 0;
+    }
+    int ok = rf_chain_parse(&again, rf_chain_spec(c), NULL) == 0 &&
+             strcmp(rf_chain_spec(again), rf_chain_spec(c)) == 0;
+    if (!ok)
+        fprintf(stderr, "spec \"%s\": canonical \"%s\" does not read back\n", spec,
+                rf_chain_spec(c));
+    rf_chain_free(again);
+    rf_chain_free(c);
+    return ok;
+}
+
+static void test_chain_long(void)
+{
+    CHECK(round_trips("oneeuro:91;desp;live;outlier;live;average;kalman"));
+    char spec[1024] = "";
+    for (int i = 0; i < 16; i++)
+        strcat(spec, i ? ";kalman" : "kalman");
+    CHECK(round_trips(spec));
+    strcat(spec, ";kalman");
+    CHECK(parse_fails_with(spec, "more than 16 stages", NULL));
+}
+
 static void test_chain_syntax(void)
 {
     CHECK(
@@ -603,6 +633,7 @@ int main(int argc, char **argv)
     RUN(test_deadband);
     RUN(test_kalman_stage);
     RUN(test_chain_syntax);
+    RUN(test_chain_long);
     RUN(test_chain_matches_primitive);
     RUN(test_nan_robust);
     RUN(test_time_repair);

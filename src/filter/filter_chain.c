@@ -6,6 +6,7 @@
  */
 #include <ctype.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -612,53 +613,54 @@ static int parse_into(rf_chain *c, const char *text, const char *shown, long liv
 
 /* ==== canonical form ==== */
 
-static size_t append(char *buf, size_t size, size_t n, const char *fmt, double v)
+/* Appends to buf[size] at *n; once full, only counts. */
+static void put(char *buf, size_t size, size_t *n, const char *fmt, ...)
 {
-    if (n >= size)
-        return n;
-    int k = snprintf(buf + n, size - n, fmt, v);
-    return k > 0 ? n + (size_t)k : n;
+    va_list ap;
+    va_start(ap, fmt);
+    int k = *n < size ? vsnprintf(buf + *n, size - *n, fmt, ap) : 0;
+    va_end(ap);
+    *n = k > 0 ? *n + (size_t)k : (*n < size ? *n : size);
 }
 
-static void chain_canonical(rf_chain *c)
+/* Writes the canonical form into c->spec; returns its length (at least the
+ * buffer's size when it did not fit). */
+static size_t chain_canonical(rf_chain *c)
 {
     char *buf = c->spec;
     size_t size = sizeof c->spec, n = 0;
     buf[0] = '\0';
     if (c->stage_count == 0)
-        n = (size_t)snprintf(buf, size, "none");
-    for (size_t i = 0; i < c->stage_count; i++) {
+        put(buf, size, &n, "none");
+    for (size_t i = 0; i < c->stage_count && n < size; i++) {
         filter_stage *s = &c->stages[i];
         const kind_def *kd = &kind_defs[s->kind];
         const rf_filter_info *info = &filter_infos[s->kind];
-        n += (size_t)snprintf(buf + n, n < size ? size - n : 0, "%s%s", i ? ";" : "", kd->name);
+        put(buf, size, &n, "%s%s", i ? ";" : "", kd->name);
         int first = 1;
         for (size_t pi = 0; pi < info->param_count && n < size; pi++) {
             const param_bind *b = &kd->bind[pi];
             if (b->type == PT_QPRESET || b->type == PT_HPRESET)
                 continue; /* spelled out by the parameters it sets */
-            n += (size_t)snprintf(buf + n, size - n, "%s%s=", first ? ":" : ",",
-                                  info->params[pi].name);
+            put(buf, size, &n, "%s%s=", first ? ":" : ",", info->params[pi].name);
             first = 0;
             const void *f = (const char *)s + b->offset;
-            if (b->type == PT_ON) {
-                n += (size_t)snprintf(
-                    buf + n, n < size ? size - n : 0, "%s%s%s%s%s", s->on & ON_POS ? "pos" : "",
+            if (b->type == PT_ON)
+                put(buf, size, &n, "%s%s%s%s%s", s->on & ON_POS ? "pos" : "",
                     (s->on & ON_POS) && (s->on & (ON_ROT | ON_FACE)) ? "+" : "",
                     s->on & ON_ROT ? "rot" : "", (s->on & ON_ROT) && (s->on & ON_FACE) ? "+" : "",
                     s->on & ON_FACE ? "face" : "");
-            } else if (b->type == PT_TREND) {
-                n += (size_t)snprintf(buf + n, n < size ? size - n : 0, "%s",
-                                      s->qdesp.forward_trend ? "forward" : "original");
-            } else if (b->type == PT_UINT) {
-                n = append(buf, size, n, "%.0f", (double)*(const unsigned *)f);
-            } else if (b->type == PT_AUTO && *(const float *)f == 0.0f) {
-                n += (size_t)snprintf(buf + n, n < size ? size - n : 0, "auto");
-            } else {
-                n = append(buf, size, n, "%g", (double)*(const float *)f);
-            }
+            else if (b->type == PT_TREND)
+                put(buf, size, &n, "%s", s->qdesp.forward_trend ? "forward" : "original");
+            else if (b->type == PT_UINT)
+                put(buf, size, &n, "%u", *(const unsigned *)f);
+            else if (b->type == PT_AUTO && *(const float *)f == 0.0f)
+                put(buf, size, &n, "auto");
+            else
+                put(buf, size, &n, "%g", (double)*(const float *)f);
         }
     }
+    return n;
 }
 
 int rf_chain_parse(rf_chain **out, const char *spec, const rf_take_meta *meta)
@@ -687,7 +689,13 @@ int rf_chain_parse(rf_chain **out, const char *spec, const rf_take_meta *meta)
         rf_chain_free(c);
         return err;
     }
-    chain_canonical(c);
+    if (chain_canonical(c) >= sizeof c->spec) {
+        rf_chain_free(c);
+        return rf_error_set(RF_EINVAL, ERR_WHERE, 0, 0,
+                            "filter chain \"%.60s...\": its canonical form is longer than %zu "
+                            "characters",
+                            spec, sizeof c->spec - 1);
+    }
     rf_chain_reset(c);
     *out = c;
     return 0;

@@ -156,7 +156,7 @@ typedef struct {
 } body_slot;
 
 struct rf_chain {
-    char spec[1024];
+    char spec[4096]; /* the canonical form: 16 stages of at most about 150 characters */
     size_t joint_count;
     int16_t parents[RF_MAX_JOINTS];
     int order[RF_MAX_JOINTS]; /* parents before children */
