@@ -154,8 +154,10 @@ static void test_rest_robust(void)
     CHECK_NEAR(rf_vec3_distance(rest[RF_KJ_KNEE_RIGHT], rest[RF_KJ_ANKLE_RIGHT]),
                rf_vec3_distance(tpl[RF_KJ_KNEE_RIGHT], tpl[RF_KJ_ANKLE_RIGHT]), 1e-5);
     /* The rest pose is a T-pose in the export frame. */
-    CHECK(rest[RF_KJ_HAND_LEFT].x > 0.5f && fabsf(rest[RF_KJ_HAND_LEFT].z) < 1e-4f);
-    CHECK(rest[RF_KJ_HEAD].y > 0.6f && fabsf(rest[RF_KJ_KNEE_LEFT].z) < 1e-4f);
+    CHECK(rest[RF_KJ_HAND_LEFT].x > 0.5f);
+    CHECK(fabsf(rest[RF_KJ_HAND_LEFT].z) < 1e-4f);
+    CHECK(rest[RF_KJ_HEAD].y > 0.6f);
+    CHECK(fabsf(rest[RF_KJ_KNEE_LEFT].z) < 1e-4f);
     CHECK(rf_solve_rest(rest, &scale, &take, 8, 0) == RF_ENOTFOUND);
     rf_take_dispose(&take);
 }
@@ -480,11 +482,13 @@ static void test_mirror(void)
         /* Mirrored, the performer's left elbow is the rig's right one. */
         CHECK(rf_vec3_distance(pos[mirror ? er : el], left) < 1e-4f);
         CHECK(rf_vec3_distance(pos[mirror ? el : er], right) < 1e-4f);
-        CHECK(pos[el].x > 0.0f && pos[er].x < 0.0f);
+        CHECK(pos[el].x > 0.0f);
+        CHECK(pos[er].x < 0.0f);
         /* The closed left hand curls the rig's left fingers, or the right. */
         float lc = rf_quat_angle(pose.local[rf_rig_find(&m.rig, "LeftIndexProximal")]);
         float rc = rf_quat_angle(pose.local[rf_rig_find(&m.rig, "RightIndexProximal")]);
-        CHECK(mirror ? (rc > 1.3f && lc < 0.2f) : (lc > 1.3f && rc < 0.2f));
+        CHECK((mirror ? rc : lc) > 1.3f);
+        CHECK((mirror ? lc : rc) < 0.2f);
         rf_motion_dispose(&m);
     }
     rf_take_dispose(&take);
@@ -524,9 +528,10 @@ static void test_hand_curls(void)
     REQUIRE(ri > 0);
 #define ANGLE(i, b) (rf_quat_angle(m.local[(size_t)(i)*bc + (size_t)(b)]) * 180.0f / 3.14159265f)
     CHECK(ANGLE(9, li) > 80.0f);
-    CHECK(fabsf(ANGLE(19, li) - ANGLE(9, li)) < 0.01f);   /* unknown holds */
-    CHECK(ANGLE(29, li) < 7.0f);                          /* open */
-    CHECK(ANGLE(39, li) < 7.0f && ANGLE(39, lr) > 90.0f); /* lasso: two fingers out */
+    CHECK(fabsf(ANGLE(19, li) - ANGLE(9, li)) < 0.01f); /* unknown holds */
+    CHECK(ANGLE(29, li) < 7.0f);                        /* open */
+    CHECK(ANGLE(39, li) < 7.0f);                        /* lasso: two fingers out */
+    CHECK(ANGLE(39, lr) > 90.0f);
     /* Low confidence gets there, more slowly. */
     CHECK(ANGLE(2, ri) < ANGLE(2, li));
     CHECK(ANGLE(39, ri) > 80.0f);
@@ -583,8 +588,10 @@ static void test_calibration_file(void)
     CHECK(rf_calibration_write(fp, &a) == 0);
     fclose(fp);
     REQUIRE(rf_calibration_read_file(&b, path) == 0);
-    for (int k = 0; k < RF_KJ_COUNT; k++)
-        CHECK(rf_quat_angle_between(a.q[k], b.q[k]) < 1e-6f && rf_quat_dot(a.q[k], b.q[k]) > 0);
+    for (int k = 0; k < RF_KJ_COUNT; k++) {
+        CHECK(rf_quat_angle_between(a.q[k], b.q[k]) < 1e-6f);
+        CHECK(rf_quat_dot(a.q[k], b.q[k]) > 0);
+    }
     CHECK(rf_calibration_load(&b, path) == 0);
     CHECK(rf_calibration_load(&b, "reflecta-2015") == 0);
     CHECK(rf_calibration_load(&b, "/nonexistent/calibration") == RF_EIO);
@@ -695,11 +702,13 @@ static void test_sample(void)
     /* On a sample: that sample, not flagged. */
     rf_motion_sample(&m, 2 * DT_US, 50000, &mid);
     rf_motion_pose(&m, 2, &a);
-    CHECK(rf_quat_angle_between(mid.local[3], a.local[3]) < 1e-5f && !mid.flags[3]);
+    CHECK(rf_quat_angle_between(mid.local[3], a.local[3]) < 1e-5f);
+    CHECK(!mid.flags[3]);
     /* Outside: held and flagged. */
     rf_motion_sample(&m, -DT_US, 50000, &mid);
     rf_motion_pose(&m, 0, &a);
-    CHECK(rf_quat_angle_between(mid.local[3], a.local[3]) < 1e-6f && mid.flags[3]);
+    CHECK(rf_quat_angle_between(mid.local[3], a.local[3]) < 1e-6f);
+    CHECK(mid.flags[3]);
     rf_motion_dispose(&m);
     rf_take_dispose(&take);
 }
