@@ -209,6 +209,8 @@ int rf_footlock_live_apply(rf_footlock_live *fl, const rf_rig *rig, const rf_fra
     floor_ctx fc = {fl->floor, rf_vec3_make(fl->floor[0], fl->floor[1], fl->floor[2])};
     rf_vec3 wp[RF_MAX_JOINTS];
     rf_quat wr[RF_MAX_JOINTS];
+    /* Once: a leg's IK moves only its own bones, never the other leg's. */
+    rf_rig_fk(rig, pose, wp, wr);
     int applied = 0;
     for (int k = 0; k < 2; k++) {
         leg l = rf__footlock_leg_of(rig, k);
@@ -216,7 +218,6 @@ int rf_footlock_live_apply(rf_footlock_live *fl, const rf_rig *rig, const rf_fra
             continue;
         int perf = fl->mirror ? 1 - k : k;
         int on = (contact & (perf == RF_LEFT ? RF_CONTACT_LEFT : RF_CONTACT_RIGHT)) != 0;
-        rf_rig_fk(rig, pose, wp, wr);
         leg_sample ls;
         ls.ankle = wp[l.foot];
         ls.foot_rot = wr[l.foot];
