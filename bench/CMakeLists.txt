@@ -32,7 +32,8 @@ add_executable(solve_truth ${CMAKE_CURRENT_SOURCE_DIR}/solve/truth.c
                            ${CMAKE_CURRENT_SOURCE_DIR}/solve/truth_motion.c
                            ${CMAKE_CURRENT_SOURCE_DIR}/filters/synth.c)
 add_executable(solve_score ${CMAKE_CURRENT_SOURCE_DIR}/solve/score.c
-                           ${CMAKE_CURRENT_SOURCE_DIR}/solve/score_live.c)
+                           ${CMAKE_CURRENT_SOURCE_DIR}/solve/score_live.c
+                           ${CMAKE_CURRENT_SOURCE_DIR}/solve/score_plain.c)
 foreach(t solve_truth solve_score)
   target_compile_options(${t} PRIVATE ${RF_WARNINGS})
   target_link_libraries(${t} PRIVATE reflecta m)

@@ -7,7 +7,8 @@
 # of the BVH with the truth after one similarity alignment. Checks:
 #   - the default export's true error: at most 1.5 cm mean at 45 degrees
 #     (the issue's target is 2.0; main reaches 1.20); at 90 degrees at most
-#     2.0 cm, the issue's target (main reaches 1.89: 2.00 before the
+#     2.0 cm, the issue's target (main reaches 1.93 since the takes carry
+#     Kinect's bone-length tails, 1.89 before; 2.00 before the
 #     whole-take fit's later passes and the hidden-leg prior, 2.74 before
 #     the fit followed hidden limbs, 4.4 before it used inferred joints
 #     across the ray);
@@ -75,6 +76,49 @@ for view in 45 90; do
         fail=1
     fi
 done
+
+# Issue 13's plain fit (solve_score --plain: free joints at median bone
+# lengths, fitted per frame to the Tracked joints): on the truth itself it
+# must give the truth back; on the synthetic take it must not match the
+# Tracked joints much better than on the capture whose noise and lengths
+# the take was made from (Kinect's bone-length tails: without them the
+# plain fit was 0.76 cm on side45 against Ges01's 0.70, with them 0.82);
+# and the rig solve (alone, no foot lock) stays within 0.4 cm mean of it on
+# Ges06 (0.26 when this check was added: the rigid pelvis and shoulder
+# girdle, mostly).
+plain_of() { "$SCORE" --plain "$1" "$2" | sed -n 's/^mean_cm=//p'; }
+c=$TMP/clean45
+if "$TRUTH" make "$TMP/motion.bvh" "$c.mocap" "$c.truth.mocap" --view 45 --clean \
+    --noise "$DATA/Ges01_wavehand.csv" 2>"$c.log"; then
+    pc=$(plain_of "$c.mocap" "$c.truth.mocap")
+    if le "$pc" 0.05; then
+        echo "ok   plain fit of the clean truth: $pc cm mean"
+    else
+        echo "FAIL plain fit of the clean truth: ${pc:-no score} cm mean > 0.05"
+        fail=1
+    fi
+else
+    echo "FAIL: solve_truth make --clean: $(cat "$c.log")"
+    fail=1
+fi
+ps=$(plain_of "$TMP/side45.mocap" "$TMP/side45.mocap")
+pg=$(plain_of "$DATA/Ges01_wavehand.csv" "$DATA/Ges01_wavehand.csv")
+if [ -n "$ps" ] && [ -n "$pg" ] && awk -v a="$ps" -v b="$pg" 'BEGIN {exit !(a >= 1.1 * b)}'; then
+    echo "ok   the synthetic take is not easier than Ges01: plain fit $ps cm against $pg"
+else
+    echo "FAIL the synthetic take is easier than Ges01: plain fit ${ps:-?} cm, Ges01 ${pg:-?} (want >= 1.1 x)"
+    fail=1
+fi
+g=$TMP/Ges06_nolock
+p6=$(plain_of "$DATA/Ges06_chickenwing.csv" "$DATA/Ges06_chickenwing.csv")
+if "$BIN" convert -q "$DATA/Ges06_chickenwing.csv" "$g.bvh" --rig kinect --filter none \
+    --no-foot-lock && "$SCORE" "$g.bvh" "$DATA/Ges06_chickenwing.csv" >"$g.score" &&
+    awk -v a="$(mean_of "$g.score")" -v b="$p6" 'BEGIN {exit !(b != "" && a <= b + 0.4)}'; then
+    echo "ok   Ges06: the solve alone $(mean_of "$g.score") cm, the plain fit $p6 (within 0.4)"
+else
+    echo "FAIL Ges06: the solve alone $(mean_of "$g.score" 2>/dev/null) cm, the plain fit ${p6:-?} (want within 0.4)"
+    fail=1
+fi
 
 caps=("$DATA/Ges06_chickenwing.csv")
 if [ -n "$SHARED" ] && [ -f "$SHARED/kinect2_csv/Ges03_drawlines.csv" ]; then

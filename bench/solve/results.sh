@@ -101,7 +101,7 @@ binof() { [ "$1" = now ] && echo "$now" || echo "$base"; }
 # score_set NAME REF [SUFFIX]: rows "NAME body K TAG mean p95" for every bin x
 # filter; each score goes to the BVH's name + SUFFIX (default .score).
 score_set() {
-    local name=$1 ref=$2 suf=${3:-.score}
+    local name=$1 ref=$2 suf=${3:-.score} b f
     for b in "${bins[@]}"; do
         for flt in none default; do
             local tag=$b.$flt k=0
@@ -116,6 +116,20 @@ score_set() {
     done
 }
 
+# plain_set NAME TAKE REF [SUFFIX]: rows "NAME body K plain mean p95": issue 13's
+# plain fit of TAKE (solve_score --plain: free joints, median bone lengths)
+# scored as the exports are, one per body of now.none.
+plain_set() {
+    local name=$1 in=$2 ref=$3 suf=${4:-.score} k=0 f
+    for f in $(bodies "$name" now.none); do
+        [ -f "$f" ] || continue
+        if "$score" --plain "$in" "$ref" --body $k >"$work/$name.plain$((k + 1))$suf" 2>>"$work/score.log"; then
+            echo "$name $((k + 1)) plain $(get "$work/$name.plain$((k + 1))$suf" mean_cm) $(get "$work/$name.plain$((k + 1))$suf" p95_cm)"
+        fi
+        k=$((k + 1))
+    done
+}
+
 echo "solve results: ${#captures[@]} captures, ${#fixtures[@]} fixtures, ${#syn[@]} synthetic takes" >&2
 : >"$work/capture.rows"
 for f in "${captures[@]}" "${fixtures[@]}"; do
@@ -127,6 +141,16 @@ for f in "${captures[@]}" "${fixtures[@]}"; do
         run "$(binof "$b")" "$b.default" "$f" "$name" default
     done
     score_set "$name" "$f" >>"$work/capture.rows"
+    plain_set "$name" "$f" "$f" >>"$work/capture.rows"
+    # The solve alone without the foot lock (on by default): the lock's share.
+    "$now" convert -q "$f" "$work/$name.nolock0.bvh" --rig kinect --filter none --no-foot-lock \
+        2>>"$work/convert.log" || echo "solve results: convert --no-foot-lock $f failed" >&2
+    k=0
+    for g in $(bodies "$name" nolock0); do
+        [ -f "$g" ] && "$score" "$g" "$f" --body $k >"$g.score" 2>>"$work/score.log" &&
+            echo "$name $((k + 1)) nolock $(get "$g.score" mean_cm) $(get "$g.score" p95_cm)" >>"$work/capture.rows"
+        k=$((k + 1))
+    done
 done
 : >"$work/syn.rows"
 : >"$work/syncap.rows"
@@ -142,6 +166,7 @@ for s in "${syn[@]}"; do
     # The judge's measure: against the noisy take's Tracked joints, as for
     # the shared captures (the issue's unseen-take figures).
     score_set "$name" "$work/$name.mocap" .cap >>"$work/syncap.rows"
+    plain_set "$name" "$work/$name.mocap" "$work/$name.mocap" .cap >>"$work/syncap.rows"
     # The foot lock's share (footlock.c, on by default): now, without it.
     "$now" convert -q "$work/$name.mocap" "$work/$name.nolock.bvh" --rig kinect --no-foot-lock \
         2>>"$work/convert.log" || echo "solve results: convert --no-foot-lock $name failed" >&2
@@ -179,8 +204,9 @@ table() {
         tn = 1.2; tpn = 4.2; td = 1.4; tpd = 4.5
       } else { tn = 1.6; tpn = 5.2; td = 2.0; tpd = 5.5 }
       sm = kind == "capture" ? "smoother adds (now, mean; at most 3 mm)" : kind == "syncap" ? "smoother adds (now, mean)" : "smoother (now, mean; must lower it)"
-      printf "| take | body | today: solve alone | today: default export | now: solve alone | now: default export | now vs today (default, mean) | %s | targets (alone %.1f/%.1f, default %.1f/%.1f) |\n", sm, tn, tpn, td, tpd
-      print "|---|---:|---:|---:|---:|---:|---:|---:|---|"
+      pl = kind != "syn"; nl = kind == "capture"
+      printf "| take | body | today: solve alone | today: default export | now: solve alone | now: default export |%s%s now vs today (default, mean) | %s | targets (alone %.1f/%.1f, default %.1f/%.1f) |\n", nl ? " now: alone, `--no-foot-lock` |" : "", pl ? " plain fit | alone - plain (mean) |" : "", sm, tn, tpn, td, tpd
+      print "|---|---:|---:|---:|---:|---:|" (nl ? "---:|" : "") (pl ? "---:|---:|" : "") "---:|---:|---|"
       for (i = 0; i < n; i++) {
         k = order[i]; split(k, a, " ")
         d = ((k, "now.default") in m && (k, "base.default") in m) ? m[k, "now.default"] - m[k, "base.default"] : 0
@@ -190,7 +216,9 @@ table() {
         eff = sprintf("%s%+.1f mm%s", bad ? "**" : "", e, bad ? "**" : "")
         ok1 = m[k, "now.none"] <= tn && p[k, "now.none"] <= tpn ? "alone ok" : "alone **over**"
         ok2 = m[k, "now.default"] <= td && p[k, "now.default"] <= tpd ? "default ok" : "default **over**"
-        printf "| %s | %s | %s | %s | %s | %s | %s | %s | %s, %s |\n", a[1], a[2], cell(k, "base.none"), cell(k, "base.default"), cell(k, "now.none"), cell(k, "now.default"), verdict, eff, ok1, ok2
+        pc = !pl ? "" : ((k, "plain") in m) ? sprintf(" %s | %+.2f |", cell(k, "plain"), m[k, "now.none"] - m[k, "plain"]) : " n/a | n/a |"
+        nc = nl ? sprintf(" %s |", cell(k, "nolock")) : ""
+        printf "| %s | %s | %s | %s | %s | %s |%s%s %s | %s | %s, %s |\n", a[1], a[2], cell(k, "base.none"), cell(k, "base.default"), cell(k, "now.none"), cell(k, "now.default"), nc, pc, verdict, eff, ok1, ok2
       }
     }' "$1"
 }
@@ -200,7 +228,9 @@ perjoint() {
     local tag=$1
     shift
     local files=()
-    for n in "$@"; do files+=("$work/$n.$tag.bvh.score"); done
+    for n in "$@"; do
+        if [ "$tag" = plain ]; then files+=("$work/$n.plain1.score"); else files+=("$work/$n.$tag.bvh.score"); fi
+    done
     {
         printf "| joint |"
         for n in "$@"; do printf " %s |" "$n"; done
@@ -336,6 +366,13 @@ $(perjoint now.none "${cap_names[@]}")
 Per joint, mean cm, now, default export:
 
 $(perjoint now.default "${cap_names[@]}")
+
+Per joint, mean cm, issue 13's plain fit (\`solve_score --plain\`: free joints on the Kinect
+tree at each take's median bone lengths, fitted per frame to the Tracked joints by alternating
+projections; no rig, no rigid pelvis or shoulder girdle, no foot lock): what constant bone
+lengths alone cost, against the solve alone above:
+
+$(perjoint plain "${cap_names[@]}")
 
 ## True error on synthetic-truth takes
 

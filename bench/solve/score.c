@@ -25,6 +25,7 @@
 #include "reflecta/solve.h"
 #include "reflecta/sys/error.h"
 #include "score_live.h"
+#include "score_plain.h"
 
 #define TOOL "solve_score"
 #define NJ   RF_KJ_COUNT
@@ -333,11 +334,24 @@ static int load_live(const char *path, uint64_t id, const char *filter, int lock
     return err;
 }
 
+/* The plain fit's joints for the take at path (score_plain.c). */
+static int load_plain(const char *path, uint64_t id, rf_vec3 **ours, int64_t **tf, size_t *nf)
+{
+    rf_take take;
+    int err = rf_take_read_file(&take, path, RF_FMT_UNKNOWN);
+    if (err < 0)
+        return err;
+    err = score_plain(&take, id, ours, tf, nf);
+    rf_take_dispose(&take);
+    return err;
+}
+
 static void usage(FILE *fp)
 {
     fprintf(fp,
             "usage: solve_score EXPORT.bvh REFERENCE [--body N] [--all-states]\n"
-            "       solve_score --live TAKE REFERENCE [--filter SPEC] [--no-foot-lock] ...\n\n"
+            "       solve_score --live TAKE REFERENCE [--filter SPEC] [--no-foot-lock] ...\n"
+            "       solve_score --plain TAKE REFERENCE ...\n\n"
             "Our FK of a `--rig kinect` BVH against the reference take's joints after one\n"
             "similarity alignment. REFERENCE: any take (a capture: its Tracked joints; a\n"
             "solve_truth truth: every joint). --body N: the N-th body of the reference in\n"
@@ -349,6 +363,8 @@ static void usage(FILE *fp)
             "--live: score the live path instead of an export: TAKE through the causal\n"
             "filter chain SPEC (default \"live\", as serve), rf_solve_live_update onto the\n"
             "kinect rig and the live foot lock (--no-foot-lock: without), frame by frame.\n"
+            "--plain: score issue 13's plain fit of TAKE instead (free joints, median bone\n"
+            "lengths, alternating projections onto them and the Tracked joints per frame).\n"
             "Prints key=value lines (cm, cm/s, mm); see bench/solve/README.md.\n");
 }
 
@@ -356,7 +372,7 @@ int main(int argc, char **argv)
 {
     const char *bvh_path = NULL, *ref_path = NULL, *take_path = NULL;
     const char *filter = "live";
-    int body = 0, tracked = 1, frames = 0, live = 0, lock = 1;
+    int body = 0, tracked = 1, frames = 0, live = 0, lock = 1, plain = 0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
             usage(stdout);
@@ -371,6 +387,8 @@ int main(int argc, char **argv)
             frames = 1;
         } else if (!strcmp(argv[i], "--live")) {
             live = 1;
+        } else if (!strcmp(argv[i], "--plain")) {
+            plain = 1;
         } else if (!strcmp(argv[i], "--no-foot-lock")) {
             lock = 0;
         } else if (!strcmp(argv[i], "--filter") && i + 1 < argc) {
@@ -408,8 +426,9 @@ int main(int argc, char **argv)
     rf_vec3 *ours = NULL;
     int64_t *tf = NULL;
     size_t nf = 0;
-    if ((live ? load_live(bvh_path, ids[body], filter, lock, &ours, &tf, &nf)
-              : load_bvh(bvh_path, ref.count ? ref.frames[0].t_us : 0, &ours, &tf, &nf)) < 0) {
+    if ((live    ? load_live(bvh_path, ids[body], filter, lock, &ours, &tf, &nf)
+         : plain ? load_plain(bvh_path, ids[body], &ours, &tf, &nf)
+                 : load_bvh(bvh_path, ref.count ? ref.frames[0].t_us : 0, &ours, &tf, &nf)) < 0) {
         fprintf(stderr, TOOL ": %s\n", rf_error_format(msg, sizeof msg));
         rf_take_dispose(&ref);
         return 1;

@@ -28,10 +28,23 @@
 
 #define TOOL "solve_truth"
 /* Stated (the shared captures are frontal and cannot show them). */
-#define HIDE_PULL    0.35 /* share of the depth gap to the occluder a hidden joint moves */
-#define HIDE_BIAS    0.03 /* metres RMS, AR(1) wander of a hidden joint */
-#define HIDE_RHO     0.97
-#define HIDE_MARGIN  0.04 /* an occluder must be this far in front of the joint */
+#define HIDE_PULL   0.35 /* share of the depth gap to the occluder a hidden joint moves */
+#define HIDE_BIAS   0.03 /* metres RMS, AR(1) wander of a hidden joint */
+#define HIDE_RHO    0.97
+#define HIDE_MARGIN 0.04 /* an occluder must be this far in front of the joint */
+/* Bone-length excursions (stated shape, measured size): Kinect's bone
+ * lengths have tails the robust spread leaves out (a forearm that measures
+ * 3 to 6 cm longer while it points at the sensor, shoulders that drop with
+ * a raised arm): the RMS of the length about its median, spikes left out
+ * (TAIL_MAX), is 1.3 to 3 times the robust spread on the shared captures
+ * (`solve_truth model`). Each bone gets episodes: raised-cosine bumps of
+ * EXC_FRAMES frames, in EXC_SHARE of the frames, random sign, whose size
+ * makes up the variance between the two. Without them the plain fit of
+ * issue 13 (solve_score --plain) stayed within 0.49 to 0.57 cm mean of the
+ * synthetic takes' Tracked joints against 0.51 to 0.82 on the captures. */
+#define TAIL_MAX     0.10 /* metres: a longer deviation is a spike (synth.c makes those) */
+#define EXC_SHARE    0.10
+#define EXC_FRAMES   30
 #define MAX_PERFORM  2
 #define BODY_ID_BASE 72057594037928000ull
 
@@ -69,8 +82,8 @@ static double median_of(double *v, size_t n)
 
 void bone_measure(bone_model *bm, const noise_model *nm, char **csv, int ncsv)
 {
-    double dev_sum2[NJ] = {0}, lag_sum[NJ] = {0}, lag_sq[NJ] = {0};
-    size_t lag_n[NJ] = {0};
+    double dev_sum2[NJ] = {0}, lag_sum[NJ] = {0}, lag_sq[NJ] = {0}, tail_sum2[NJ] = {0};
+    size_t lag_n[NJ] = {0}, tail_n[NJ] = {0};
     double *devs[NJ];
     size_t ndev[NJ] = {0}, cap = 0;
     memset(bm, 0, sizeof *bm);
@@ -111,6 +124,10 @@ void bone_measure(bone_model *bm, const noise_model *nm, char **csv, int ncsv)
                 double e = len[i] - med;
                 devs[k][ndev[k]++] = e;
                 dev_sum2[k] += e * e;
+                if (fabs(e) < TAIL_MAX) {
+                    tail_sum2[k] += e * e;
+                    tail_n[k]++;
+                }
                 if (i + 1 < t->count && !isnan(len[i + 1])) {
                     double dt = (double)(t->frames[i + 1].t_us - t->frames[i].t_us) / 1e6;
                     if (fabs(dt - 1.0 / FPS) < 0.25 / FPS) {
@@ -144,6 +161,12 @@ void bone_measure(bone_model *bm, const noise_model *nm, char **csv, int ncsv)
             white +=
                 (nm->white[k][ax] * nm->white[k][ax] + nm->white[p][ax] * nm->white[p][ax]) / 3.0;
         bm->raw_sd[k] = robust;
+        bm->rms[k] = tail_n[k] ? sqrt(tail_sum2[k] / (double)tail_n[k]) : robust;
+        /* The excursions' peak: EXC_SHARE of the frames in a raised-cosine
+         * bump (mean square 3/8 of the peak's) carry the variance between
+         * the RMS and the robust spread. */
+        double excess = bm->rms[k] * bm->rms[k] - robust * robust;
+        bm->exc[k] = excess > 0 ? sqrt(excess / (EXC_SHARE * 0.375)) : 0.0;
         double v = robust * robust - white;
         bm->sd[k] = v > 0 ? sqrt(v) : 0.0;
         double var = dev_sum2[k] / (double)ndev[k];
@@ -414,8 +437,10 @@ static int make(const char *bvh, const char *take_path, const char *truth_path, 
         return 1;
     }
     bone_measure(&bm, &nm, csv, ncsv);
-    if (o->clean)
+    if (o->clean) {
         memset(bm.sd, 0, sizeof bm.sd);
+        memset(bm.exc, 0, sizeof bm.exc);
+    }
     rng ^= o->seed * 0x9e3779b97f4a7c15ull;
     int np = o->variant == 2 ? 2 : 1;
     truth tr[MAX_PERFORM];
@@ -472,7 +497,8 @@ static int make(const char *bvh, const char *take_path, const char *truth_path, 
     for (int p = 0; p < np; p++) {
         meas[p] = tr[p];
         meas[p].pos = malloc(n * NJ * sizeof *meas[p].pos);
-        double e[NJ] = {0};
+        double e[NJ] = {0}, exc_sign[NJ] = {0};
+        int exc_left[NJ] = {0};
         rf_vec3 bias[NJ];
         memset(bias, 0, sizeof bias);
         for (int k = 0; k < NJ; k++)
@@ -488,8 +514,19 @@ static int make(const char *bvh, const char *take_path, const char *truth_path, 
                 }
                 double r = bm.rho[k];
                 e[k] = r * e[k] + sqrt(1.0 - r * r) * grand() * bm.sd[k];
+                /* An excursion starts at the rate that keeps EXC_SHARE. */
+                if (!exc_left[k] && bm.exc[k] > 0 &&
+                    urand() < EXC_SHARE / ((1.0 - EXC_SHARE) * EXC_FRAMES)) {
+                    exc_left[k] = EXC_FRAMES;
+                    exc_sign[k] = urand() < 0.5 ? -1.0 : 1.0;
+                }
+                double x = 0.0;
+                if (exc_left[k]) {
+                    double u = (double)(EXC_FRAMES - exc_left[k]--) / EXC_FRAMES;
+                    x = exc_sign[k] * bm.exc[k] * 0.5 * (1.0 - cos(2.0 * RF_PI * u));
+                }
                 rf_vec3 bone = rf_vec3_sub(src[k], src[par]);
-                double len = rf_vec3_length(bone), want = len + e[k];
+                double len = rf_vec3_length(bone), want = len + e[k] + x;
                 if (want < 0.5 * len)
                     want = 0.5 * len;
                 float s = len > 1e-6 ? (float)(want / len) : 1.0f;
@@ -633,10 +670,12 @@ static int model(char **csv, int ncsv)
     }
     bone_measure(&bm, &nm, csv, ncsv);
     printf("| bone (ending at) | samples | length spread, robust sd (mm) | beyond white noise (mm) "
-           "| lag-one correlation |\n|---|---:|---:|---:|---:|\n");
+           "| lag-one correlation | RMS, spikes left out (mm) | excursion peak (mm) |\n"
+           "|---|---:|---:|---:|---:|---:|---:|\n");
     for (int k = 1; k < NJ; k++)
-        printf("| %s | %zu | %.1f | %.1f | %.2f |\n", rf_kinect_joint_name(k), bm.samples[k],
-               bm.raw_sd[k] * 1000, bm.sd[k] * 1000, bm.rho[k]);
+        printf("| %s | %zu | %.1f | %.1f | %.2f | %.1f | %.1f |\n", rf_kinect_joint_name(k),
+               bm.samples[k], bm.raw_sd[k] * 1000, bm.sd[k] * 1000, bm.rho[k], bm.rms[k] * 1000,
+               bm.exc[k] * 1000);
     printf("\nMeasured on %zu captures, %zu frames: dropped frames %.2f%%, Inferred runs %.1f "
            "frames.\n",
            nm.files, nm.frames, 100 * nm.drop, nm.inferred_run);

@@ -21,6 +21,8 @@ typedef struct {
     double sd[NJ];  /* metres; 0 for SpineBase (no bone) */
     double rho[NJ]; /* lag-one correlation */
     double raw_sd[NJ];
+    double rms[NJ]; /* RMS of the length about its median, spikes left out */
+    double exc[NJ]; /* peak of the length excursions (truth.c: EXC_*) */
     size_t samples[NJ];
 } bone_model;
 
