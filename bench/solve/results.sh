@@ -130,6 +130,19 @@ plain_set() {
     done
 }
 
+# nolock_set NAME TAKE REF [SUFFIX]: rows "NAME body K nolock mean p95": the
+# solve alone (now) without the foot lock (on by default): the lock's share.
+nolock_set() {
+    local name=$1 in=$2 ref=$3 suf=${4:-.score} k=0 g
+    "$now" convert -q "$in" "$work/$name.nolock0.bvh" --rig kinect --filter none --no-foot-lock \
+        2>>"$work/convert.log" || echo "solve results: convert --no-foot-lock $in failed" >&2
+    for g in $(bodies "$name" nolock0); do
+        [ -f "$g" ] && "$score" "$g" "$ref" --body $k >"$g$suf" 2>>"$work/score.log" &&
+            echo "$name $((k + 1)) nolock $(get "$g$suf" mean_cm) $(get "$g$suf" p95_cm)"
+        k=$((k + 1))
+    done
+}
+
 echo "solve results: ${#captures[@]} captures, ${#fixtures[@]} fixtures, ${#syn[@]} synthetic takes" >&2
 : >"$work/capture.rows"
 for f in "${captures[@]}" "${fixtures[@]}"; do
@@ -142,15 +155,7 @@ for f in "${captures[@]}" "${fixtures[@]}"; do
     done
     score_set "$name" "$f" >>"$work/capture.rows"
     plain_set "$name" "$f" "$f" >>"$work/capture.rows"
-    # The solve alone without the foot lock (on by default): the lock's share.
-    "$now" convert -q "$f" "$work/$name.nolock0.bvh" --rig kinect --filter none --no-foot-lock \
-        2>>"$work/convert.log" || echo "solve results: convert --no-foot-lock $f failed" >&2
-    k=0
-    for g in $(bodies "$name" nolock0); do
-        [ -f "$g" ] && "$score" "$g" "$f" --body $k >"$g.score" 2>>"$work/score.log" &&
-            echo "$name $((k + 1)) nolock $(get "$g.score" mean_cm) $(get "$g.score" p95_cm)" >>"$work/capture.rows"
-        k=$((k + 1))
-    done
+    nolock_set "$name" "$f" "$f" >>"$work/capture.rows"
 done
 : >"$work/syn.rows"
 : >"$work/syncap.rows"
@@ -167,6 +172,7 @@ for s in "${syn[@]}"; do
     # the shared captures (the issue's unseen-take figures).
     score_set "$name" "$work/$name.mocap" .cap >>"$work/syncap.rows"
     plain_set "$name" "$work/$name.mocap" "$work/$name.mocap" .cap >>"$work/syncap.rows"
+    nolock_set "$name" "$work/$name.mocap" "$work/$name.mocap" .cap >>"$work/syncap.rows"
     # The foot lock's share (footlock.c, on by default): now, without it.
     "$now" convert -q "$work/$name.mocap" "$work/$name.nolock.bvh" --rig kinect --no-foot-lock \
         2>>"$work/convert.log" || echo "solve results: convert --no-foot-lock $name failed" >&2
@@ -204,7 +210,7 @@ table() {
         tn = 1.2; tpn = 4.2; td = 1.4; tpd = 4.5
       } else { tn = 1.6; tpn = 5.2; td = 2.0; tpd = 5.5 }
       sm = kind == "capture" ? "smoother adds (now, mean; at most 3 mm)" : kind == "syncap" ? "smoother adds (now, mean)" : "smoother (now, mean; must lower it)"
-      pl = kind != "syn"; nl = kind == "capture"
+      pl = kind != "syn"; nl = kind != "syn"
       printf "| take | body | today: solve alone | today: default export | now: solve alone | now: default export |%s%s now vs today (default, mean) | %s | targets (alone %.1f/%.1f, default %.1f/%.1f) |\n", nl ? " now: alone, `--no-foot-lock` |" : "", pl ? " plain fit | alone - plain (mean) |" : "", sm, tn, tpn, td, tpd
       print "|---|---:|---:|---:|---:|---:|" (nl ? "---:|" : "") (pl ? "---:|---:|" : "") "---:|---:|---|"
       for (i = 0; i < n; i++) {
