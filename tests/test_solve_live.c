@@ -146,13 +146,15 @@ static void capture(const char *name)
                    off.mean * 1e3, off.p95 * 1e3, live.n, twisted, angle * 180.0 / RF_PI);
             CHECK(angle * 180.0 / RF_PI < 5.0);
             CHECK(live.n > 1000);
-            /* The fit (issue 13): on Ges01 the whole take is at 7.4-9.7 mm
-             * mean, 21-26 mm p95 (no alignment), the live solve within
-             * 0.3 cm of it (0.6 mm here). */
+            /* The fit (issue 13): on Ges01 the whole take is at 7.2-9.5 mm
+             * mean, 21-25 mm p95 (no alignment), the live solve within
+             * 0.3 cm of it: 0.0-0.2 mm with the rest pose re-estimated as
+             * the samples come (0.6 mm when it was held from the 1st,
+             * 2nd, 4th, ... sample on). */
             CHECK(off.mean < 0.0115);
             CHECK(live.mean < 0.012);
             CHECK(live.p95 < 0.033);
-            CHECK(live.mean < off.mean + 0.002);
+            CHECK(live.mean < off.mean + 0.0004);
             CHECK(twisted > take.count * 5);
         }
     }
@@ -163,6 +165,23 @@ static void test_capture(void)
 {
     capture("Ges01_wavehand.csv"); /* KinectReader: positions only */
     capture("ntu_pose.skeleton");  /* NTU: with orientations */
+}
+
+/* Ges06 (fast arms): the live solve's rest pose, re-estimated every few
+ * samples, keeps its FK within 1.4 mm mean of the whole take's (1.0 mm;
+ * 1.8 mm with the rest held from the 1st, 2nd, 4th, ... sample on). */
+static void test_rest_online(void)
+{
+    rf_take take;
+    REQUIRE(read_take(&take, "Ges06_chickenwing.csv") == 0);
+    fk_err live, off;
+    size_t twisted;
+    double angle;
+    live_vs_offline(&take, "kinect", &live, &off, &twisted, &angle);
+    printf("  Ges06: live mean %.2f mm, whole take %.2f mm\n", live.mean * 1e3, off.mean * 1e3);
+    CHECK(live.n > 1000);
+    CHECK(live.mean < off.mean + 0.0014);
+    rf_take_dispose(&take);
 }
 
 /* Another body starts over; so do a step back in time and a long gap;
@@ -278,6 +297,7 @@ int main(int argc, char **argv)
 {
     TEST_ARGS(argc, argv);
     RUN(test_capture);
+    RUN(test_rest_online);
     RUN(test_restarts);
     RUN(test_head_from_face);
     RUN(test_bad_arguments);

@@ -40,7 +40,8 @@ RF_EXTERN const char *rf_pose_arrays_name(const rf_pose_arrays *pa, size_t i);
  * The rig refitted to the performer so far (the default performer before
  * the first pose): parents [K] (-1 the root), offsets [K][3] rest offsets
  * from the parent in metres, end_site [K]; any may be NULL. Bone lengths
- * settle in the first seconds (solve_live.h) and are held afterwards.
+ * settle in the first seconds (solve_live.h) and are refined less and
+ * less often afterwards (held after 60 s).
  */
 RF_EXTERN void rf_pose_arrays_rig(const rf_pose_arrays *pa, int16_t *parents, float *offsets,
                                   uint8_t *end_site);

@@ -7,11 +7,13 @@
  * pose over every sample and holds or interpolates untracked bones
  * between good samples on both sides. Live, only the past is known, so a
  * live solver keeps
- *   - a history of the body's first samples (up to 5 s), from which the
- *     rest pose and the sensor's twist offsets are estimated as solve.h
- *     describes; they are re-estimated at 1, 2, 4, ... samples and then
- *     held, so bone lengths settle within the first seconds and stay fixed
- *     afterwards, and
+ *   - a history of the body's samples (up to 60 s), from which the rest
+ *     pose is estimated as solve.h describes: every 4 samples in the first
+ *     5 s, then every n/16 samples (n the samples so far), then held, so
+ *     bone lengths settle within the first seconds and keep refining with
+ *     the take (the legs ease into each estimate, so that a foot held on
+ *     the floor does not slide as they change); the sensor's twist offsets
+ *     are estimated at 1, 2, 4, ... samples up to 5 s and then held, and
  *   - a window of the last samples (1/3 s), solved with that rest pose on
  *     every new frame; the newest sample's pose is the output. The solve's
  *     holds then only look back (an untracked bone keeps its last good
@@ -19,7 +21,7 @@
  *     see a third of a second of context. The fit of solve.h refines only the
  *     newest sample, warm-started from the last output, so a live pose
  *     is the whole-take fit's one frame at a time (on the shared captures
- *     its FK error is within 0.15 cm of the whole take's).
+ *     its FK error is within 0.1 cm of the whole take's, bench/solve).
  * A face tracker's head pose (a frame's face with has_head) gives the Head
  * joint its orientation (rf_face_head_apply), so the head turns with it.
  * A new body (another tracking id) starts over; a time step back or a gap

@@ -8,8 +8,9 @@
             root, rotations = out                     # (3,), (K, 4) x y z w
 
 The solve of ``reflecta serve --vmc-out`` (reflecta/solve_live.h through
-reflecta/pose_arrays.h): the rest pose estimated from the first 5 s and then
-held, a 1/3 s window solved on every frame, the feet held on the floor with
+reflecta/pose_arrays.h): the rest pose estimated from the samples so far
+(often in the first seconds, then less often; held after 60 s), a 1/3 s
+window solved on every frame, the feet held on the floor with
 ``foot_lock``. Poses are in the export frame (+Y up, metres, facing +Z), the
 root where the sensor saw the performer (no standard space). Bone lengths
 settle in the first seconds: ``rig()`` gives the current ones.

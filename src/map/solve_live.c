@@ -1,7 +1,8 @@
 /*
  * solve_live.c - the bone solve one frame at a time (solve_live.h): a
- * rest pose from the body's first seconds, then the solve over a sliding
- * window of the last samples, of which the newest is the output.
+ * rest pose from the body's samples so far (re-estimated often while they
+ * are few, then less often), then the solve over a sliding window of the
+ * last samples, of which the newest is the output.
  */
 #include "reflecta/solve_live.h"
 
@@ -11,21 +12,40 @@
 
 #include "reflecta/error.h"
 #include "reflecta/face.h"
+#include "reflecta/kinect.h"
 #include "reflecta/sys/error.h"
 #include "solve_priv.h"
 
 #define LIVE_WINDOW  10      /* samples solved per frame: 1/3 s at 30 fps */
-#define LIVE_HISTORY 150     /* samples the rest pose is estimated from: 5 s */
+#define LIVE_HISTORY 150     /* samples the twist offsets are calibrated on: 5 s */
 #define LIVE_GAP_US  1000000 /* a longer gap starts the window over */
+/* The rest pose (bone lengths, the pelvis's and the shoulders' shapes) is
+ * re-estimated from every sample so far: every LIVE_REST_EARLY samples in
+ * the first LIVE_HISTORY, then every n / LIVE_REST_SHARE (at least
+ * LIVE_REST_EARLY) up to LIVE_REST_MAX samples (60 s; held after). A rest
+ * pose from the first samples, held from the 1st, 2nd, 4th, ... sample on
+ * as before, was 0.1 cm worse than the whole take's on the shared captures
+ * (KinectReader_joints 1.24 against 1.07 cm, Ges06 0.91 against 0.78,
+ * bench/solve --live --filter none), most of it in the first 2 s; this
+ * schedule brings the live solve within 0.07 cm of the whole take there.
+ * Its cost stays bounded: an estimate costs about 2.5 us a sample, so
+ * about 2.5 * LIVE_REST_SHARE us a frame once the history is long. */
+#define LIVE_REST_EARLY 4
+#define LIVE_REST_SHARE 16
+#define LIVE_REST_MAX   1800
+#define LIVE_EASE_LEGS  0.05f
 
 struct rf_solve_live {
     char rig_name[32];
     rf_solve_options opt;
     rf_take window; /* frames point at win[]; never rf_take_dispose'd */
     rf_frame win[LIVE_WINDOW];
-    rf_take history; /* the first LIVE_HISTORY samples, for the rest pose */
-    rf_vec3 rest[RF_KJ_COUNT];
+    rf_take history;           /* the first LIVE_REST_MAX samples, for the rest pose */
+    size_t next_rest;          /* the history's length at the next estimate */
+    rf_vec3 rest[RF_KJ_COUNT]; /* in use: eased toward the estimate */
     float scale;
+    rf_vec3 est[RF_KJ_COUNT]; /* the latest estimate */
+    float est_scale;
     float twist_offset[RF_MAX_JOINTS]; /* calibrated on the history */
     int have_offset;
     rf_rig rig;
@@ -40,11 +60,13 @@ static void live_clear(rf_solve_live *ls)
     rf_take_dispose(&ls->history);
     rf_take_init(&ls->history, &ls->window.meta);
     ls->window.count = 0;
+    ls->next_rest = 0;
     ls->body = 0;
-    ls->scale = 1.0f;
+    ls->scale = ls->est_scale = 1.0f;
     ls->have_offset = 0;
     ls->have_prev = 0;
     rf_rig_template_joints(ls->rest);
+    memcpy(ls->est, ls->rest, sizeof ls->est);
 }
 
 int rf_solve_live_create(rf_solve_live **out, const rf_take_meta *meta, const char *rig_name,
@@ -104,22 +126,30 @@ static rf_frame *live_slot(rf_solve_live *ls)
     return &ls->win[LIVE_WINDOW - 1];
 }
 
-/* Grows the history while it is short and, at 1, 2, 4, ... samples and at
- * the last one, re-estimates the rest pose and the sensor's twist offsets
- * (a solve of the whole history), which the windows then keep. */
+/* Grows the history up to LIVE_REST_MAX samples and re-estimates the rest
+ * pose on the schedule above; at 1, 2, 4, ... samples and at the
+ * LIVE_HISTORY-th, also the sensor's twist offsets (a solve of the whole
+ * history), which the windows then keep. */
 static int live_rest(rf_solve_live *ls, const rf_frame *sample)
 {
     size_t n = ls->history.count;
-    if (n >= LIVE_HISTORY)
+    if (n >= LIVE_REST_MAX)
         return 0;
     int err = rf_take_append(&ls->history, sample);
     if (err < 0)
         return err;
     n++;
-    if ((n & (n - 1)) != 0 && n != LIVE_HISTORY)
+    int twist = n <= LIVE_HISTORY && ((n & (n - 1)) == 0 || n == LIVE_HISTORY);
+    if (!twist && n < ls->next_rest)
         return 0;
-    if ((err = rf_solve_rest(ls->rest, &ls->scale, &ls->history, ls->body, ls->opt.mirror)) < 0)
+    size_t step = n <= LIVE_HISTORY ? LIVE_REST_EARLY : n / LIVE_REST_SHARE;
+    ls->next_rest = n + (step > LIVE_REST_EARLY ? step : LIVE_REST_EARLY);
+    if ((err = rf_solve_rest(ls->est, &ls->est_scale, &ls->history, ls->body, ls->opt.mirror)) < 0)
         return err;
+    if (!twist)
+        return 0;
+    memcpy(ls->rest, ls->est, sizeof ls->rest); /* the twist offsets are for this rest */
+    ls->scale = ls->est_scale;
     rf_solve_options opt = ls->opt;
     opt.rest = ls->rest;
     opt.rest_scale = ls->scale;
@@ -131,6 +161,20 @@ static int live_rest(rf_solve_live *ls, const rf_frame *sample)
     ls->have_offset = 1;
     rf_motion_dispose(&m);
     return 0;
+}
+
+/* The rest pose in use follows the latest estimate: at once, but for the
+ * legs' joints below the hips, which ease toward it (LIVE_EASE_LEGS of the
+ * way a frame). A foot the lock holds moves with its leg's lengths: taken
+ * at once, the estimates of the first seconds raised the live foot skate
+ * on Ges02 from 0.90 to 1.20 cm/s; eased, it stays at 0.9 to 1.0. */
+static void live_ease(rf_solve_live *ls)
+{
+    for (int k = 0; k < RF_KJ_COUNT; k++) {
+        int leg = k >= RF_KJ_KNEE_LEFT && k <= RF_KJ_FOOT_RIGHT && k != RF_KJ_HIP_RIGHT;
+        ls->rest[k] = leg ? rf_vec3_lerp(ls->rest[k], ls->est[k], LIVE_EASE_LEGS) : ls->est[k];
+    }
+    ls->scale = ls->est_scale;
 }
 
 int rf_solve_live_update(rf_solve_live *ls, const rf_frame *frame, uint64_t body_id, rf_pose *pose)
@@ -161,6 +205,7 @@ int rf_solve_live_update(rf_solve_live *ls, const rf_frame *frame, uint64_t body
     int err = live_rest(ls, slot);
     if (err < 0)
         return err;
+    live_ease(ls);
     rf_solve_options opt = ls->opt;
     opt.rest = ls->rest;
     opt.rest_scale = ls->scale;
