@@ -178,7 +178,9 @@ if [ "$skipped_blender" = 0 ]; then
     for pair in "ges01.mecanim ges01.all" "ges01.fps24 ges01.all24"; do
         set -- $pair
         if [ -s "$TMP/$1.body1.bl" ] && [ -s "$TMP/$2.body1.bl" ]; then
-            python3 "$PY" keys "$TMP/$2.body1.bl" "$TMP/$1.body1.bl" 1 0.5 || fail=1
+            # issue 17's bound is 1 mm and 0.5 degrees; the LINEAR reducer
+            # aims at 0.88 of it, so Blender must pose within 0.9.
+            python3 "$PY" keys "$TMP/$2.body1.bl" "$TMP/$1.body1.bl" 0.9 0.45 || fail=1
         else
             echo "FAIL: no Blender dump of $1 and $2"
             fail=1
@@ -196,19 +198,21 @@ if [ "$skipped_blender" = 0 ]; then
     fi
     # --mesh none: Blender's armature moves as the default file's.
     if [ -s "$TMP/ges01.nomesh.body1.bl" ]; then
-        python3 "$PY" keys "$TMP/ges01.all.body1.bl" "$TMP/ges01.nomesh.body1.bl" 1 0.5 || fail=1
+        python3 "$PY" keys "$TMP/ges01.all.body1.bl" "$TMP/ges01.nomesh.body1.bl" 0.9 0.45 ||
+            fail=1
     else
         echo "FAIL: no Blender dump of ges01.nomesh"
         fail=1
     fi
 fi
 # Issue 17's sizes: the default file's animation data (normalized SHORT
-# rotations, each channel's own keys, constant channels as one key or
-# none) at least RF_GLTF_MIN_ANIM_RATIO times smaller than every key in
+# rotations, each channel's own keys or, keyed at most frames, the times
+# of every frame shared, constant channels as one key or none) at least
+# RF_GLTF_MIN_ANIM_RATIO times smaller than every key in
 # floats (the writer before the issue: 128,128 bytes for Ges01), and the
 # whole file smaller than --keys all's; --mesh none leaves the mannequin
 # out (issue 17 asks for 10x; the mesh alone is 2.5 times that budget).
-RF_GLTF_MIN_ANIM_RATIO=5.8
+RF_GLTF_MIN_ANIM_RATIO=6.1
 if [ -f "$TMP/ges01.mecanim.glb" ] && [ -f "$TMP/ges01.all.glb" ] &&
     [ -f "$TMP/ges01.nomesh.glb" ]; then
     python3 "$PY" sizes "$TMP/ges01.mecanim.glb" "$TMP/ges01.all.glb" "$RF_GLTF_MIN_ANIM_RATIO" 1.4 ||

@@ -445,6 +445,53 @@ static void test_reduce_set(void)
     CHECK(rf_keys_reduce_set(key, v, N, C, tt, 0.005, NULL) == RF_EINVAL);
 }
 
+/* glTF's bytes of res: 4-byte times (curves keyed at every frame share
+ * one accessor), 2-byte rotation components, 4-byte position ones. */
+static size_t gltf_bytes(const rf_keys_result *res, int *full)
+{
+    size_t bytes = 0;
+    *full = 0;
+    for (int b = 0; b <= NB; b++) {
+        const rf_keys_curve *kc = b < NB ? &res->rot[b] : &res->pos;
+        size_t value = b < NB ? 8 : 12;
+        bytes += kc->count * (value + (kc->count == NF ? 0 : 4));
+        *full += kc->count == NF;
+    }
+    return bytes + (*full ? NF * 4 : 0);
+}
+
+/* rf_keys_input.dense on the hard take (LINEAR, rounded to SHORTs): the
+ * curves with many keys keyed at every frame, fewer bytes than without,
+ * and the FK within 0.9 of the bound (the LINEAR margin) for slerp and
+ * nlerp alike. */
+static void test_dense(void)
+{
+    rf_keys_input in;
+    rf_keys_result res, plain;
+    double mm, deg, mm2, deg2;
+    int full, full_plain;
+    make_take(1);
+    arm_input(&in, NULL);
+    in.interp = RF_KEYS_LINEAR;
+    in.rot_quantum = 1.0 / 32767.0;
+    REQUIRE(rf_keys_reduce(&plain, &in, NULL) == 0);
+    in.dense = 1;
+    REQUIRE(rf_keys_reduce(&res, &in, NULL) == 0);
+    size_t bp = gltf_bytes(&plain, &full_plain), bd = gltf_bytes(&res, &full);
+    fk_error(&res, 1, 0, &mm, &deg);
+    fk_error(&res, 1, 1, &mm2, &deg2);
+    printf("dense: %d curves at every frame, %zu bytes (without: %zu, %d), FK %.3f mm %.3f deg "
+           "(slerp %.3f mm %.3f deg)\n",
+           full, bd, bp, full_plain, mm, deg, mm2, deg2);
+    CHECK(full > 0);
+    CHECK(bd < bp);
+    CHECK(mm <= 0.9 && mm2 <= 0.9);
+    CHECK(deg <= 0.45 && deg2 <= 0.45);
+    CHECK_NEAR(mm, res.worst_mm, 0.01);
+    rf_keys_result_dispose(&res);
+    rf_keys_result_dispose(&plain);
+}
+
 int main(int argc, char **argv)
 {
     TEST_ARGS(argc, argv);
@@ -452,5 +499,6 @@ int main(int argc, char **argv)
     RUN(test_reduce_set);
     RUN(test_reduce);
     RUN(test_components);
+    RUN(test_dense);
     return TEST_EXIT();
 }

@@ -118,6 +118,13 @@ typedef struct {
      * and the bound holds for the rounded keys (not with opt->all). 0: as
      * they are. */
     double rot_quantum;
+    /** 1 (RF_KEYS_LINEAR): a curve whose keys cost more bytes than a key at
+     * every frame with the times shared (glTF: 4-byte times, 2-byte
+     * rounded rotation components, else 4-byte floats; a rotation keyed
+     * at over 2/3 of the frames) is keyed at every frame, at the samples'
+     * values, when the rig stays within the bound so; the other curves
+     * are then pruned again with the bound the dense ones leave. */
+    int dense;
 } rf_keys_input;
 
 /** One reduced curve: count keys at frames frame[] (increasing), and for

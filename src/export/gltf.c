@@ -36,7 +36,8 @@
  * read them), and a weights channel at the face samples' own times,
  * weights 0..1: every key with opt->keys "all", else one key set for every
  * target that keeps each weight within the scalar bound (keys.h; 0.5 of
- * 0..100 by default), never across a gap in the face samples. A take
+ * 0..100 by default), never across a gap in the face samples, the weights
+ * as normalized UNSIGNED_SHORTs (their rounding within the bound). A take
  * with a face and no body gets the head alone, turned by the face
  * tracker's head pose where it has one.
  *
@@ -202,6 +203,7 @@ static int gltf_keys(rf_keys_result *res, const rf_export_body *eb, const gltf_t
     in.fixed_bits = contact;
     in.curve_bits = curve_bits;
     in.rot_quantum = 1.0 / 32767.0; /* written as normalized SHORTs */
+    in.dense = 1;                   /* curves of many keys share the times of every frame */
     err = rf_keys_reduce(res, &in, ko);
     free(sec);
     free(fixed);
@@ -316,6 +318,7 @@ static int gltf_weights(gltf_doc *d, int node, gltf_times *times, const float *w
     float *kw = malloc(n * count * sizeof *kw), *ks = malloc(n * sizeof *ks);
     int64_t *step = malloc(n * sizeof *step);
     long m = RF_ENOMEM;
+    int unorm = 0;
     if (key && fixed && sec && kw && ks && step) {
         for (size_t k = 0; k < n; k++) {
             sec[k] = (double)times->t_us[k] * 1e-6;
@@ -323,7 +326,13 @@ static int gltf_weights(gltf_doc *d, int node, gltf_times *times, const float *w
         }
         qsort(step, n - 1, sizeof *step, gltf_cmp_i64);
         rf_keys_gap_frames(fixed, times->t_us, n, times->t_us, n, step[(n - 1) / 2] * 3 / 2);
-        m = rf_keys_reduce_set(key, w, n, count, sec, ko->scalar / 100.0, fixed);
+        /* Weights in 0..1 as normalized UNSIGNED_SHORTs: the bound less
+         * their rounding (half of 1 / 65535). */
+        unorm = 1;
+        for (size_t i = 0; i < n * count; i++)
+            unorm &= w[i] >= 0.0f && w[i] <= 1.0f;
+        double tol = ko->scalar / 100.0 - (unorm ? 0.5 / 65535.0 : 0.0);
+        m = rf_keys_reduce_set(key, w, n, count, sec, tol, fixed);
     }
     if (m >= 0) {
         size_t j = 0;
@@ -333,7 +342,8 @@ static int gltf_weights(gltf_doc *d, int node, gltf_times *times, const float *w
                 ks[j++] = times->sec[k];
             }
         rf__gltf_channel(d, node, "weights", rf__gltf_accessor_f32(d, ks, j, "SCALAR", 1, 0, 1),
-                         rf__gltf_accessor_f32(d, kw, j * count, "SCALAR", 1, 0, 0));
+                         unorm ? rf__gltf_accessor_unorm16(d, kw, j * count)
+                               : rf__gltf_accessor_f32(d, kw, j * count, "SCALAR", 1, 0, 0));
     }
     free(key);
     free(fixed);

@@ -352,6 +352,24 @@ int rf__gltf_accessor_snorm16(gltf_doc *d, const float *v, size_t count, const c
     return acc;
 }
 
+int rf__gltf_accessor_unorm16(gltf_doc *d, const float *v, size_t count)
+{
+    uint8_t *b = count ? gltf_scratch(d, count, 2) : NULL;
+    if (!b) {
+        d->failed = 1;
+        return -1;
+    }
+    for (size_t i = 0; i < count; i++) {
+        double x = (double)v[i] * 65535.0;
+        uint16_t u = (uint16_t)lround(x < 0.0 ? 0.0 : x > 65535.0 ? 65535.0 : x);
+        b[2 * i] = (uint8_t)u;
+        b[2 * i + 1] = (uint8_t)(u >> 8);
+    }
+    int acc = gltf_data(d, b, count * 2, GLTF_UNSIGNED_SHORT, count, "SCALAR", 1, 0, 1, NULL, NULL);
+    free(b);
+    return acc;
+}
+
 int rf__gltf_accessor_u8(gltf_doc *d, const uint8_t *v, size_t count, int target)
 {
     if (count == 0 || count > SIZE_MAX / 8) {

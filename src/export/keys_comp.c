@@ -101,7 +101,8 @@ int rf__keys_components(keys_ctx *x, const keys_xform *orig, const rf_keys_optio
 {
     const rf_keys_input *in = x->in;
     size_t n = x->n;
-    double lim_m = opt->mm * 1e-3 * KEYS_MARGIN, lim_r = opt->deg * RF_PI / 180.0 * KEYS_MARGIN;
+    double lim_m = opt->mm * 1e-3 * rf__keys_margin(x->in),
+           lim_r = opt->deg * RF_PI / 180.0 * rf__keys_margin(x->in);
     for (size_t ci = 0; ci <= in->bones && ci < x->count; ci++) {
         keys_curve *c = &x->c[ci];
         if (!c->key)

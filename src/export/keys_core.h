@@ -12,9 +12,10 @@
 
 #include "reflecta/keys.h"
 
-#define KEYS_MARGIN       0.97
-#define KEYS_MAX_PASSES   400
-#define KEYS_SLOPE_DIGITS 4
+#define KEYS_MARGIN        0.97 /* the share of the bound checks aim at */
+#define KEYS_MARGIN_LINEAR 0.88 /* the same for LINEAR (glTF): 0.9 in Blender */
+#define KEYS_MAX_PASSES    400
+#define KEYS_SLOPE_DIGITS  4
 #ifndef KEYS_SLOPE_DECIMALS
 #define KEYS_SLOPE_DECIMALS 3
 #endif
@@ -46,6 +47,7 @@ typedef struct {
     uint32_t *cprev; /* frames * comps: the component's last key <= k */
     uint32_t *cnext; /* frames * comps: its first key >= k */
     float *cslope;   /* frames * comps: the component curves' slopes */
+    int full;        /* 1: keyed at every frame (rf_keys_input.dense), not pruned */
 } keys_curve;
 
 typedef struct {
@@ -60,6 +62,9 @@ typedef struct {
     double p[3];
     double q[4];
 } keys_xform;
+
+/* The share of the bound every FK check aims at. */
+double rf__keys_margin(const rf_keys_input *in);
 
 /* keys_curve.c */
 
@@ -114,6 +119,10 @@ int rf__keys_frame_ok(const keys_ctx *x, const keys_xform *orig, size_t k, doubl
 /* Step 3: drops the keys that are not needed; the count dropped. */
 size_t rf__keys_prune(keys_ctx *x, const keys_xform *orig, const rf_keys_options *opt, double share,
                       keys_xform *w, double *local);
+
+/* The bytes a key of c costs with its own time, and with the time shared
+ * (rf_keys_input.dense). */
+void rf__keys_cost(const keys_ctx *x, const keys_curve *c, double *own, double *shared);
 
 /* keys_comp.c */
 

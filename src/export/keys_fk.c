@@ -105,7 +105,8 @@ size_t rf__keys_check(keys_ctx *x, const keys_xform *orig, const rf_keys_options
 {
     const rf_keys_input *in = x->in;
     size_t n = x->n, nb = in->bones, bad = 0;
-    double lim_m = opt->mm * 1e-3 * KEYS_MARGIN, lim_r = opt->deg * RF_PI / 180.0 * KEYS_MARGIN;
+    double lim_m = opt->mm * 1e-3 * rf__keys_margin(x->in),
+           lim_r = opt->deg * RF_PI / 180.0 * rf__keys_margin(x->in);
     for (size_t ci = 0; ci <= nb && ci < x->count; ci++) {
         keys_curve *c = &x->c[ci];
         if (!c->key)
@@ -232,11 +233,11 @@ size_t rf__keys_prune(keys_ctx *x, const keys_xform *orig, const rf_keys_options
 {
     const rf_keys_input *in = x->in;
     size_t n = x->n, dropped = 0;
-    double lim_m = opt->mm * 1e-3 * KEYS_MARGIN * share,
-           lim_r = opt->deg * RF_PI / 180.0 * KEYS_MARGIN * share;
+    double lim_m = opt->mm * 1e-3 * rf__keys_margin(x->in) * share,
+           lim_r = opt->deg * RF_PI / 180.0 * rf__keys_margin(x->in) * share;
     for (size_t ci = 0; ci <= in->bones && ci < x->count; ci++) {
         keys_curve *c = &x->c[ci];
-        if (!c->key)
+        if (!c->key || c->full)
             continue;
         for (size_t k = 1; k + 1 < n; k++) {
             if (!c->key[k] || rf__keys_fixed(x, c, k))
@@ -290,4 +291,14 @@ size_t rf__keys_prune(keys_ctx *x, const keys_xform *orig, const rf_keys_options
         }
     }
     return dropped;
+}
+
+/* The bytes a key of c costs with a time of its own, and with the time
+ * shared: a glTF-like layout (4-byte float times; rotations rounded to
+ * rot_quantum as 2-byte components, else 4-byte floats). */
+void rf__keys_cost(const keys_ctx *x, const keys_curve *c, double *own, double *shared)
+{
+    double value = c->kind == KC_ROT && x->in->rot_quantum > 0 ? 2.0 * c->comps : 4.0 * c->comps;
+    *own = value + 4.0;
+    *shared = value;
 }
