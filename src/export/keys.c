@@ -24,14 +24,17 @@
  * Fitted values may keep step 2 from settling: after KEYS_VALUE_PASSES
  * passes the keys take the samples' values (slopes still fitted), and
  * from then on a frame keyed on every curve above a joint is exact.
- * 4. With in->dense (LINEAR, glTF): the curves whose keys cost more bytes
- *    than a key at every frame with the times shared are keyed at every
- *    frame, keys added back to the others where their errors no longer
- *    cancel, and the others pruned again; kept when fewer bytes.
+ * 4. Unity's component curves (in->components, keys_comp.c).
+ * 5. With in->dense (LINEAR, glTF; keys_dense.c): the curves whose keys
+ *    cost more bytes than a key at every frame with the times shared are
+ *    keyed at every frame, keys added back to the others where their
+ *    errors no longer cancel, and the others pruned again; kept when
+ *    fewer bytes.
  * Every check aims at 97% of the bound (Hermite, Euler), a margin for
  * single-precision evaluators, and LINEAR ones at 88%: glTF's importers
- * (Blender's) then pose within 0.9 of it, the quantized keys included. A curve that holds one value
- * throughout keeps its two end keys only: it is the same curve at every time, gap or not.
+ * (Blender's) then pose within 0.9 of it, the quantized keys included.
+ * A curve that holds one value throughout keeps its two end keys only:
+ * it is the same curve at every time, gap or not.
  */
 #include <math.h>
 #include <stdlib.h>
@@ -258,95 +261,6 @@ static int keys_check_input(const rf_keys_input *in)
     return 0;
 }
 
-/* The bytes of c's keys as rf__keys_cost counts them. */
-static double keys_bytes(const keys_ctx *x)
-{
-    double sum = 0;
-    for (size_t ci = 0; ci <= x->in->bones && ci < x->count; ci++) {
-        const keys_curve *c = &x->c[ci];
-        size_t m = 0;
-        double own, shared;
-        if (!c->key)
-            continue;
-        for (size_t k = 0; k < x->n; k++)
-            m += c->key[k] != 0;
-        rf__keys_cost(x, c, &own, &shared);
-        sum += c->full ? shared * (double)m : own * (double)m;
-    }
-    return sum;
-}
-
-/* rf_keys_input.dense: every curve whose keys cost more than a key at
- * every frame with shared times is keyed at every frame at the samples'
- * values (rounded as written); then keys added back to the other curves
- * where the rig is out of the bound (their errors no longer cancel the
- * dense curves'), and pruned with the bound the dense curves leave. Kept
- * when fewer bytes, else everything as it was. 0 or RF_ENOMEM. */
-static int keys_dense(keys_ctx *x, const keys_xform *orig, const rf_keys_options *opt,
-                      keys_xform *w, double *local, rf_keys_result *out)
-{
-    const rf_keys_input *in = x->in;
-    size_t n = x->n, nc = in->bones + 1 < x->count ? in->bones + 1 : x->count, made = 0;
-    double before = keys_bytes(x), mm, deg;
-    uint8_t *key = malloc(nc * n);
-    float *kv = malloc(nc * n * 4 * sizeof *kv);
-    if (!key || !kv) {
-        free(key);
-        free(kv);
-        return RF_ENOMEM;
-    }
-    for (size_t ci = 0; ci < nc; ci++) {
-        keys_curve *c = &x->c[ci];
-        size_t m = 0, comps = (size_t)c->comps;
-        double own, shared;
-        if (!c->key)
-            continue;
-        memcpy(key + ci * n, c->key, n);
-        memcpy(kv + ci * n * 4, c->kv, n * comps * sizeof *kv);
-        for (size_t k = 0; k < n; k++)
-            m += c->key[k] != 0;
-        rf__keys_cost(x, c, &own, &shared);
-        if (c->fitv || m == n || (double)m * own <= (double)n * shared)
-            continue;
-        memset(c->key, 1, n);
-        for (size_t k = 0; k < n * comps; k++) {
-            double q = c->kind == KC_ROT ? in->rot_quantum : 0;
-            c->kv[k] = q > 0 ? (float)(round(c->v[k] / q) * q) : c->v[k];
-        }
-        c->full = 1;
-        made++;
-    }
-    if (made > 0) {
-        size_t bad = 1;
-        for (int pass = 0; pass < KEYS_MAX_PASSES && bad > 0; pass++) {
-            bad = rf__keys_check(x, orig, opt, w, local, &mm, &deg);
-            if (bad > 0 && rf__keys_add_back(x) == 0)
-                break;
-        }
-        if (bad == 0) {
-            rf__keys_prune(x, orig, opt, 1.0, w, local);
-            bad = rf__keys_check(x, orig, opt, w, local, &mm, &deg);
-        }
-        if (bad == 0 && keys_bytes(x) < before) {
-            out->worst_mm = mm;
-            out->worst_deg = deg;
-        } else {
-            for (size_t ci = 0; ci < nc; ci++) {
-                keys_curve *c = &x->c[ci];
-                if (!c->key)
-                    continue;
-                memcpy(c->key, key + ci * n, n);
-                memcpy(c->kv, kv + ci * n * 4, n * (size_t)c->comps * sizeof *kv);
-                c->full = 0;
-            }
-            rf__keys_check(x, orig, opt, w, local, &mm, &deg);
-        }
-    }
-    free(key);
-    free(kv);
-    return 0;
-}
-
 int rf_keys_reduce(rf_keys_result *out, const rf_keys_input *in, const rf_keys_options *opt)
 {
     rf_keys_options def;
@@ -464,7 +378,7 @@ int rf_keys_reduce(rf_keys_result *out, const rf_keys_input *in, const rf_keys_o
         rf__keys_prune(&x, orig, opt, 1.0, w, local);
         rf__keys_check(&x, orig, opt, w, local, &out->worst_mm, &out->worst_deg);
         if (in->dense && in->interp == RF_KEYS_LINEAR &&
-            (err = keys_dense(&x, orig, opt, w, local, out)) < 0)
+            (err = rf__keys_dense(&x, orig, opt, w, local, &out->worst_mm, &out->worst_deg)) < 0)
             goto done;
         if (in->components && in->interp == RF_KEYS_HERMITE) {
             if ((err = rf__keys_components(&x, orig, opt, w, local)) < 0)

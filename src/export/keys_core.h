@@ -47,7 +47,7 @@ typedef struct {
     uint32_t *cprev; /* frames * comps: the component's last key <= k */
     uint32_t *cnext; /* frames * comps: its first key >= k */
     float *cslope;   /* frames * comps: the component curves' slopes */
-    int full;        /* 1: keyed at every frame (rf_keys_input.dense), not pruned */
+    int full;        /* 1: keyed at every frame (keys_dense.c), not pruned */
 } keys_curve;
 
 typedef struct {
@@ -120,9 +120,13 @@ int rf__keys_frame_ok(const keys_ctx *x, const keys_xform *orig, size_t k, doubl
 size_t rf__keys_prune(keys_ctx *x, const keys_xform *orig, const rf_keys_options *opt, double share,
                       keys_xform *w, double *local);
 
-/* The bytes a key of c costs with its own time, and with the time shared
- * (rf_keys_input.dense). */
-void rf__keys_cost(const keys_ctx *x, const keys_curve *c, double *own, double *shared);
+/* keys_dense.c */
+
+/* Step 5 (rf_keys_input.dense): the curves keyed at most frames keyed at
+ * every frame, where that takes fewer bytes; *mm, *deg get the worst
+ * errors when anything changed. 0 or RF_ENOMEM. */
+int rf__keys_dense(keys_ctx *x, const keys_xform *orig, const rf_keys_options *opt, keys_xform *w,
+                   double *local, double *mm, double *deg);
 
 /* keys_comp.c */
 

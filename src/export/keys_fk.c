@@ -292,13 +292,3 @@ size_t rf__keys_prune(keys_ctx *x, const keys_xform *orig, const rf_keys_options
     }
     return dropped;
 }
-
-/* The bytes a key of c costs with a time of its own, and with the time
- * shared: a glTF-like layout (4-byte float times; rotations rounded to
- * rot_quantum as 2-byte components, else 4-byte floats). */
-void rf__keys_cost(const keys_ctx *x, const keys_curve *c, double *own, double *shared)
-{
-    double value = c->kind == KC_ROT && x->in->rot_quantum > 0 ? 2.0 * c->comps : 4.0 * c->comps;
-    *own = value + 4.0;
-    *shared = value;
-}
