@@ -7,6 +7,7 @@
  */
 #include "test.h"
 
+#include "reflecta/filter.h"
 #include "reflecta/solve.h"
 #include "reflecta/solve_live.h"
 
@@ -184,6 +185,82 @@ static void test_rest_online(void)
     rf_take_dispose(&take);
 }
 
+/* Mean FK error (m) against the raw capture's tracked joints of the
+ * kinect rig solved live on take run through the causal chain spec, and of
+ * the whole-take solve of it through the offline smoother; samples from
+ * WARMUP on. */
+static void chain_gap(const rf_take *raw, const char *spec, double *live_mean, double *off_mean)
+{
+    *live_mean = 1.0;
+    *off_mean = 0.0;
+    rf_take a, b;
+    rf_chain *ca = NULL, *cb = NULL;
+    REQUIRE(rf_take_init(&a, &raw->meta) == 0 && rf_take_init(&b, &raw->meta) == 0);
+    for (size_t f = 0; f < raw->count; f++)
+        REQUIRE(rf_take_append(&a, &raw->frames[f]) == 0 &&
+                rf_take_append(&b, &raw->frames[f]) == 0);
+    REQUIRE(rf_chain_parse(&ca, spec, &raw->meta) == 0);
+    REQUIRE(rf_chain_parse(&cb, RF_FILTER_DEFAULT_OFFLINE, &raw->meta) == 0);
+    CHECK(rf_chain_apply_take(ca, &a) == 0);
+    CHECK(rf_chain_apply_take(cb, &b) == 0);
+    uint64_t id = 0;
+    rf_take_body_ids(raw, &id, 1);
+    rf_solve_live *ls = NULL;
+    rf_motion m;
+    REQUIRE(rf_solve_live_create(&ls, &a.meta, "kinect", NULL) == 0);
+    REQUIRE(rf_solve_body(&m, &b, id, "kinect", NULL) == 0);
+    double *le = malloc(raw->count * RF_KJ_COUNT * sizeof *le);
+    double *oe = malloc(raw->count * RF_KJ_COUNT * sizeof *oe);
+    size_t ln = 0, on = 0, sample = 0;
+    for (size_t f = 0; le && oe && f < raw->count; f++) {
+        rf_pose pose, op;
+        int rc = rf_solve_live_update(ls, &a.frames[f], id, &pose);
+        CHECK(rc >= 0);
+        if (rc != 1 || sample >= m.count)
+            continue;
+        const rf_body *body = &raw->frames[f].bodies[0];
+        if (sample >= WARMUP) {
+            ln += pose_errors(rf_solve_live_rig(ls), &pose, body, le + ln);
+            rf_motion_pose(&m, sample, &op);
+            on += pose_errors(&m.rig, &op, body, oe + on);
+        }
+        sample++;
+    }
+    CHECK(ln > 1000 && on == ln);
+    *live_mean = summarize(le, ln).mean;
+    *off_mean = summarize(oe, on).mean;
+    free(le);
+    free(oe);
+    rf_motion_dispose(&m);
+    rf_solve_live_free(ls);
+    rf_chain_free(ca);
+    rf_chain_free(cb);
+    rf_take_dispose(&a);
+    rf_take_dispose(&b);
+}
+
+/* The live path as serve runs it (the live chain, then the live solve)
+ * against the default export's (the offline smoother, the whole-take
+ * solve), on the fixtures (no alignment: the export frame): issue 13 wants
+ * the live within 3 mm. The chain tuned on the live solve is 1.6 and 2.1 mm
+ * over; with a 2 cm max deviation and 0.4 frames of prediction in its Holt
+ * stage it was 2.0 and 2.4 mm over. */
+static void test_live_chain(void)
+{
+    static const char *const takes[] = {"Ges01_wavehand.csv", "Ges06_chickenwing.csv"};
+    static const double bound[] = {0.0018, 0.00225};
+    for (int t = 0; t < 2; t++) {
+        rf_take take;
+        REQUIRE(read_take(&take, takes[t]) == 0);
+        double live = 1.0, off = 0.0;
+        chain_gap(&take, "live", &live, &off);
+        printf("  %s: live chain + live solve %.2f mm, offline + whole take %.2f mm\n", takes[t],
+               live * 1e3, off * 1e3);
+        CHECK(live < off + bound[t]);
+        rf_take_dispose(&take);
+    }
+}
+
 /* Another body starts over; so do a step back in time and a long gap;
  * frames without the body give 0 and leave the pose alone. */
 static void test_restarts(void)
@@ -298,6 +375,7 @@ int main(int argc, char **argv)
     TEST_ARGS(argc, argv);
     RUN(test_capture);
     RUN(test_rest_online);
+    RUN(test_live_chain);
     RUN(test_restarts);
     RUN(test_head_from_face);
     RUN(test_bad_arguments);

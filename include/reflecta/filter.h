@@ -47,12 +47,14 @@ RF_BEGIN_DECL
 
 /** The default chains. Live (causal, no added lag): reject glitches, bridge
  * gaps, a Kalman filter with the noise measured per joint, then the Kinect
- * SDK 1.8 joint filter with its smoothing fading in fast motion and a
- * tighter max deviation; orientations by a 1 Euro filter. Offline
+ * SDK 1.8 joint filter with its smoothing fading in fast motion, a
+ * tighter max deviation (1.3 cm) and more prediction; orientations by a
+ * 1 Euro filter. Offline
  * conversion: the zero-lag smoother (needs the whole take). See
  * bench/filters/RESULTS.md for how they score and README.md there for why. */
 #define RF_FILTER_DEFAULT_LIVE                                                                     \
-    "outlier;fill;kalman:q=200,on=pos;holt:preset=sdk18,maxdev=0.02,prediction=0.4,fast=0.2;"      \
+    "outlier;fill;kalman:q=200,on=pos;"                                                            \
+    "holt:preset=sdk18,maxdev=0.013,prediction=0.6,fast=0.2,inferred=0.75;"                        \
     "oneeuro:on=rot,rmincutoff=1,rbeta=3"
 /** The chain convert applies to animation exports by default. */
 #define RF_FILTER_DEFAULT_OFFLINE "offline"
