@@ -37,7 +37,8 @@
  * weights 0..1: every key with opt->keys "all", else one key set for every
  * target that keeps each weight within the scalar bound (keys.h; 0.5 of
  * 0..100 by default), never across a gap in the face samples, the weights
- * as normalized UNSIGNED_SHORTs (their rounding within the bound). A take
+ * as normalized UNSIGNED_SHORTs or BYTEs, whichever is smaller (their
+ * rounding within the bound). A take
  * with a face and no body gets the head alone, turned by the face
  * tracker's head pose where it has one.
  *
@@ -313,26 +314,36 @@ static int gltf_weights(gltf_doc *d, int node, gltf_times *times, const float *w
                          rf__gltf_accessor_f32(d, w, n * count, "SCALAR", 1, 0, 0));
         return 0;
     }
-    uint8_t *key = malloc(n), *fixed = calloc(n, 1);
+    uint8_t *key = malloc(n), *key8 = malloc(n), *fixed = calloc(n, 1);
     double *sec = malloc(n * sizeof *sec);
     float *kw = malloc(n * count * sizeof *kw), *ks = malloc(n * sizeof *ks);
     int64_t *step = malloc(n * sizeof *step);
     long m = RF_ENOMEM;
-    int unorm = 0;
-    if (key && fixed && sec && kw && ks && step) {
+    int bytes = 4;
+    if (key && key8 && fixed && sec && kw && ks && step) {
         for (size_t k = 0; k < n; k++) {
             sec[k] = (double)times->t_us[k] * 1e-6;
             step[k] = k + 1 < n ? times->t_us[k + 1] - times->t_us[k] : 0;
         }
         qsort(step, n - 1, sizeof *step, gltf_cmp_i64);
         rf_keys_gap_frames(fixed, times->t_us, n, times->t_us, n, step[(n - 1) / 2] * 3 / 2);
-        /* Weights in 0..1 as normalized UNSIGNED_SHORTs: the bound less
-         * their rounding (half of 1 / 65535). */
-        unorm = 1;
+        /* Weights in 0..1 as normalized UNSIGNED_SHORTs or BYTEs, whichever
+         * takes fewer bytes, each reduced with the bound less its rounding
+         * (half a step), so that the written weights hold the bound. */
+        int unorm = 1;
         for (size_t i = 0; i < n * count; i++)
             unorm &= w[i] >= 0.0f && w[i] <= 1.0f;
-        double tol = ko->scalar / 100.0 - (unorm ? 0.5 / 65535.0 : 0.0);
-        m = rf_keys_reduce_set(key, w, n, count, sec, tol, fixed);
+        double tol = ko->scalar / 100.0, tol8 = tol - 0.5 / 255.0;
+        m = rf_keys_reduce_set(key, w, n, count, sec, tol - (unorm ? 0.5 / 65535.0 : 0.0), fixed);
+        bytes = unorm ? 2 : 4;
+        long m8 = unorm && m >= 0 && tol8 > 0.25 * tol
+                      ? rf_keys_reduce_set(key8, w, n, count, sec, tol8, fixed)
+                      : -1;
+        if (m8 >= 0 && (size_t)m8 * (count + 4) < (size_t)m * (2 * count + 4)) {
+            memcpy(key, key8, n);
+            m = m8;
+            bytes = 1;
+        }
     }
     if (m >= 0) {
         size_t j = 0;
@@ -342,9 +353,10 @@ static int gltf_weights(gltf_doc *d, int node, gltf_times *times, const float *w
                 ks[j++] = times->sec[k];
             }
         rf__gltf_channel(d, node, "weights", rf__gltf_accessor_f32(d, ks, j, "SCALAR", 1, 0, 1),
-                         unorm ? rf__gltf_accessor_unorm16(d, kw, j * count)
-                               : rf__gltf_accessor_f32(d, kw, j * count, "SCALAR", 1, 0, 0));
+                         bytes < 4 ? rf__gltf_accessor_unorm(d, kw, j * count, bytes)
+                                   : rf__gltf_accessor_f32(d, kw, j * count, "SCALAR", 1, 0, 0));
     }
+    free(key8);
     free(key);
     free(fixed);
     free(sec);

@@ -352,20 +352,27 @@ int rf__gltf_accessor_snorm16(gltf_doc *d, const float *v, size_t count, const c
     return acc;
 }
 
-int rf__gltf_accessor_unorm16(gltf_doc *d, const float *v, size_t count)
+int rf__gltf_accessor_unorm(gltf_doc *d, const float *v, size_t count, int bytes)
 {
-    uint8_t *b = count ? gltf_scratch(d, count, 2) : NULL;
+    uint8_t *b = count && (bytes == 1 || bytes == 2) ? gltf_scratch(d, count, (size_t)bytes) : NULL;
+    double top = bytes == 1 ? 255.0 : 65535.0;
     if (!b) {
         d->failed = 1;
         return -1;
     }
     for (size_t i = 0; i < count; i++) {
-        double x = (double)v[i] * 65535.0;
-        uint16_t u = (uint16_t)lround(x < 0.0 ? 0.0 : x > 65535.0 ? 65535.0 : x);
-        b[2 * i] = (uint8_t)u;
-        b[2 * i + 1] = (uint8_t)(u >> 8);
+        double x = (double)v[i] * top;
+        long u = lround(x < 0.0 ? 0.0 : x > top ? top : x);
+        if (bytes == 1) {
+            b[i] = (uint8_t)u;
+        } else {
+            b[2 * i] = (uint8_t)u;
+            b[2 * i + 1] = (uint8_t)(u >> 8);
+        }
     }
-    int acc = gltf_data(d, b, count * 2, GLTF_UNSIGNED_SHORT, count, "SCALAR", 1, 0, 1, NULL, NULL);
+    int acc = gltf_data(d, b, count * (size_t)bytes,
+                        bytes == 1 ? GLTF_UNSIGNED_BYTE : GLTF_UNSIGNED_SHORT, count, "SCALAR", 1,
+                        0, 1, NULL, NULL);
     free(b);
     return acc;
 }

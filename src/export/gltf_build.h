@@ -65,9 +65,9 @@ int rf__gltf_accessor_u32(gltf_doc *d, const uint32_t *v, size_t count, int targ
 /* Values in -1..1 (unit quaternions) as normalized SHORTs, no target. */
 int rf__gltf_accessor_snorm16(gltf_doc *d, const float *v, size_t count, const char *type,
                               int comps);
-/* Values in 0..1 (morph weights) as normalized UNSIGNED_SHORTs, SCALAR,
- * no target. */
-int rf__gltf_accessor_unorm16(gltf_doc *d, const float *v, size_t count);
+/* Values in 0..1 (morph weights) as normalized UNSIGNED_BYTEs (bytes 1)
+ * or UNSIGNED_SHORTs (2), SCALAR, no target. */
+int rf__gltf_accessor_unorm(gltf_doc *d, const float *v, size_t count, int bytes);
 /* Bytes (JOINTS_0) or, normalized, weights 0..1 as UNSIGNED_BYTEs, VEC4,
  * each vertex's four weights rounded so that they sum to 255. */
 int rf__gltf_accessor_u8(gltf_doc *d, const uint8_t *v, size_t count, int target);
