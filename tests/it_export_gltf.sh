@@ -220,6 +220,12 @@ if [ -f "$TMP/ges01.mecanim.glb" ] && [ -f "$TMP/ges01.all.glb" ] &&
     python3 "$PY" sizes "$TMP/ges01.nomesh.glb" "$TMP/ges01.all.glb" "$RF_GLTF_MIN_ANIM_RATIO" 3 ||
         fail=1
 fi
+# The face's weights as normalized UNSIGNED_BYTEs (or SHORTs), one key set
+# for every target: the face take's animation data 6.9x smaller than every
+# key in floats (5.4x with float weights).
+if [ -f "$TMP/face.arkit.glb" ] && [ -f "$TMP/face.arkit.all.glb" ]; then
+    python3 "$PY" sizes "$TMP/face.arkit.glb" "$TMP/face.arkit.all.glb" 6.5 1.3 || fail=1
+fi
 
 # ---- assimp ----
 if command -v assimp >/dev/null 2>&1; then
