@@ -14,8 +14,10 @@
 #     the take JSON converted from it carries the same ones;
 #   - feet during the detected contacts (bench/solve's solve_score, on the
 #     fixtures and, when ../shared/data is there, every shared capture): the
-#     default export's skate at most 1 cm/s and penetration at most 5 mm, and
-#     --no-foot-lock skates more on Ges01 (so the measure can fail);
+#     default export's skate at most 1 cm/s and penetration at most 5 mm,
+#     Ges01's toes within 15 mm and heels within 35 mm of the capture's
+#     though its hips rise 9 cm, and --no-foot-lock skates more on Ges01 (so
+#     the measure can fail);
 #   - with ../shared/data: a performer who moves about the room (the CMU
 #     truth 01_01 made Kinect-like by bench/solve's solve_truth, seen from
 #     0 and 90 degrees): the floor found within 2 degrees of the truth's,
@@ -88,7 +90,8 @@ for name in ("ges01.glb", "ges01.bvh"):
     bad |= not ok
 # Ges01's hips rise 9 cm while the feet stay on the floor (Kinect stretches
 # the legs as the arm goes up): by default the root follows and the heels
-# lift; --plant-feet lowers the root instead and every frame stands.
+# lift about the held toes, the root dropping what more than 4.5 cm needs;
+# --plant-feet lowers the root instead and every frame stands.
 if os.path.exists(os.path.join(tmp, "plant.bvh.ground")):
     f0 = read("ges01.bvh.ground")["float_toe"][0] if os.path.exists(
         os.path.join(tmp, "ges01.bvh.ground")) else float("nan")
@@ -207,6 +210,19 @@ else
             fail=1
         fi
     done
+    # Ges01's legs cannot reach the floor while its hips rise: the toes stay
+    # down (solve_score's lift against the captured Foot joint) and the
+    # heels lift at most 3.5 cm (heel lift against where the captured ankle
+    # stands); before the heel pivot and the bounded drop: 60 and 42 mm.
+    n=$(basename "$(dirname "$GES")")_$(basename "$GES" .csv)
+    lift=$(get "$TMP/feet_$n.score" lift_max_mm)
+    heel=$(get "$TMP/feet_$n.score" heel_lift_max_mm)
+    if awk -v l="${lift:-1e9}" -v h="${heel:-1e9}" 'BEGIN { exit !(l <= 15 && h <= 35) }'; then
+        echo "ok   feet Ges01: toe at most $lift mm, heel at most $heel mm above the capture's"
+    else
+        echo "FAIL feet Ges01: toe ${lift:-?} mm (at most 15), heel ${heel:-?} mm (at most 35) above the capture's"
+        fail=1
+    fi
     if r=$(feet nolock "$GES" --no-foot-lock) && read -r skate pen <<<"$r" &&
         awk -v s="$skate" 'BEGIN { exit !(s > 1.0) }'; then
         echo "ok   feet --no-foot-lock on Ges01 skates $skate cm/s: the lock is what holds them"

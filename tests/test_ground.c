@@ -11,6 +11,7 @@
 #include "test.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "reflecta/error.h"
@@ -28,8 +29,17 @@
 typedef struct {
     double skate_cm_s, pen_mm, lowest_toe, contact_s, toe_travel, ankle_travel;
     double toe_cm_s, ankle_cm_s;
+    double toe_high, heel_rise; /* during contact: the highest toe; the heel above its median */
     size_t contact_samples;
 } ground_figures;
+
+#define HEEL_DOWN 0.01 /* m above its lowest in contact: a heel on the floor */
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
 
 static int joint_bone(const rf_rig *rig, int joint)
 {
@@ -61,6 +71,21 @@ static ground_figures measure(const rf_export_body *eb)
     int toe[2] = {joint_bone(rig, RF_KJ_FOOT_LEFT), joint_bone(rig, RF_KJ_FOOT_RIGHT)};
     static const uint8_t bit[2] = {RF_CONTACT_LEFT, RF_CONTACT_RIGHT};
     rf_vec3 prev[2][2], wp[RF_MAX_JOINTS];
+    double *heel[2] = {malloc((m->count + 1) * sizeof(double)),
+                       malloc((m->count + 1) * sizeof(double))};
+    size_t nheel[2] = {0, 0};
+    if (!heel[0] || !heel[1])
+        abort();
+    /* Where each heel stands: its lowest height in contact. */
+    double low_ankle[2] = {1e9, 1e9};
+    for (size_t i = 0; i < m->count; i++) {
+        rf_pose pose;
+        rf_motion_pose(m, i, &pose);
+        rf_rig_fk(rig, &pose, wp, NULL);
+        for (int k = 0; k < 2; k++)
+            if (eb->contact[i] & bit[k])
+                low_ankle[k] = fmin(low_ankle[k], plane_h(eb->floor, wp[ankle[k]]));
+    }
     for (size_t i = 0; i < m->count; i++) {
         rf_pose pose;
         rf_motion_pose(m, i, &pose);
@@ -71,11 +96,18 @@ static ground_figures measure(const rf_export_body *eb)
             if (!(eb->contact[i] & bit[k]))
                 continue;
             g.contact_samples++;
+            g.toe_high = fmax(g.toe_high, th);
+            heel[k][nheel[k]++] = plane_h(eb->floor, wp[ankle[k]]);
             float low = fminf(th, plane_h(eb->floor, wp[ankle[k]]));
             g.pen_mm = fmax(g.pen_mm, -1000.0 * low);
             if (i > 0 && (eb->contact[i - 1] & bit[k])) {
                 double dt = (double)(m->t_us[i] - m->t_us[i - 1]) * 1e-6;
                 for (int j = 0; j < 2; j++) {
+                    /* The ankle counts while the heel is down: a heel the
+                     * leg cannot reach lifts about the held toe and the
+                     * ankle swings forward with it (footlock.h). */
+                    if (!j && plane_h(eb->floor, wp[ankle[k]]) - low_ankle[k] > HEEL_DOWN)
+                        continue;
                     rf_vec3 p = wp[j ? toe[k] : ankle[k]];
                     double d = rf_vec3_distance(horizontal(eb->floor, p),
                                                 horizontal(eb->floor, prev[k][j]));
@@ -91,6 +123,14 @@ static ground_figures measure(const rf_export_body *eb)
             prev[k][0] = wp[ankle[k]];
             prev[k][1] = wp[toe[k]];
         }
+    }
+    /* The heel: how far above where it stands (its median in contact). */
+    for (int k = 0; k < 2; k++) {
+        if (nheel[k]) {
+            qsort(heel[k], nheel[k], sizeof(double), cmp_double);
+            g.heel_rise = fmax(g.heel_rise, heel[k][nheel[k] - 1] - heel[k][nheel[k] / 2]);
+        }
+        free(heel[k]);
     }
     /* Skate: the worse of the ankle's and the toe's. */
     g.toe_cm_s = g.contact_s > 0 ? 100.0 * g.toe_travel / g.contact_s : 0;
@@ -151,8 +191,16 @@ static void check_capture(const char *path, const char *name)
            "%.1f -> %.1f mm; lowest toe %+.1f -> %+.1f mm; hips at (%.3f, %.3f, %.3f) m\n",
            name, 100 * share, b.skate_cm_s, a.skate_cm_s, b.pen_mm, a.pen_mm, 1000 * b.lowest_toe,
            1000 * a.lowest_toe, (double)wp[0].x, (double)wp[0].y, (double)wp[0].z);
-    /* Standing captures: the feet are on the floor most of the time. */
+    printf("  %-26s during contact: the toe at most %.1f mm above the floor, the heel at most "
+           "%.1f mm above where it stands (%.1f, %.1f unlocked)\n",
+           name, 1000 * a.toe_high, 1000 * a.heel_rise, 1000 * b.toe_high, 1000 * b.heel_rise);
+    /* Standing captures: the feet are on the floor most of the time; a
+     * foot the leg cannot reach (Ges01's hips rise 9 cm while it stands)
+     * keeps its toe down and lifts the heel a little, the root dropping
+     * for the rest (footlock.h). */
     CHECK(share > 0.3);
+    CHECK(a.toe_high <= 0.035);
+    CHECK(a.heel_rise <= 0.035);
     CHECK(a.skate_cm_s <= 1.0);
     CHECK(a.pen_mm <= 5.0);
     CHECK(a.lowest_toe > -0.005);

@@ -206,28 +206,51 @@ static uint8_t contact_at(const rf_take *take, uint64_t id, int64_t t)
     return b ? b->contact : 0;
 }
 
+/* The median height above the floor of the reference's joint k (an
+ * ankle) at the frame times tf during its contacts (bit): where it stands,
+ * whatever the sensor's noise does to it frame by frame; NAN when none. */
+static double stand_height(const rf_take *ref, uint64_t id, int k, uint8_t bit,
+                           const float plane[4], const int64_t *tf, size_t nf)
+{
+    double *h = malloc((nf + 1) * sizeof *h), out = NAN;
+    size_t m = 0;
+    for (size_t f = 0; h && f < nf; f++) {
+        rf_vec3 c;
+        if ((contact_at(ref, id, tf[f]) & bit) && ref_at(ref, id, k, tf[f], 0, &c))
+            h[m++] = rf_ground_height(plane, c);
+    }
+    if (m)
+        out = pct(h, m, 0.5);
+    free(h);
+    return out;
+}
+
 /*
  * Feet, during the contacts Reflecta detects in the reference (ground.h:
  * its floor, the source's or fitted, and rf_ground_contacts, the detector
  * every export uses): skate is the mean horizontal speed of our Foot joint,
  * aligned into the reference's space; penetration its mean depth below the
  * floor; lift how much higher above the floor it is than the reference's
- * Foot joint at the same time, on average (a foot that floats while it
- * should stand). Prints nothing when the reference has no floor or no
- * contacts.
+ * Foot joint at the same time, on average, and at most (a foot that floats
+ * while it should stand); heel lift how much higher our Ankle joint is than
+ * the reference's while it stands (the median of its heights during the
+ * foot's contacts: the sensor's ankle wanders by a centimetre or two),
+ * on average and at most (a heel lifted about its toe). Prints nothing when the reference has no
+ * floor or no contacts.
  */
 static void feet(rf_take *ref, uint64_t id, const rf_vec3 *ours, size_t nf, const int64_t *tf,
-                 double r[3][3], const double t[3], double s)
+                 double r[3][3], const double t[3], double s, int frames)
 {
     float plane[4];
     if (nf < 3 || rf_ground_floor(plane, ref) < 0 || rf_ground_contacts(ref, plane, NULL) <= 0)
         return;
     rf_vec3 n = rf_vec3_make(plane[0], plane[1], plane[2]);
-    double skate = 0, pen = 0, pen_max = 0, lift = 0, dur = 0;
-    size_t contact = 0, lifted = 0;
+    double skate = 0, pen = 0, pen_max = 0, lift = 0, lift_max = 0, heel = 0, heel_max = 0, dur = 0;
+    size_t contact = 0, lifted = 0, heeled = 0;
     for (int side = 0; side < 2; side++) {
         int k = side ? RF_KJ_FOOT_RIGHT : RF_KJ_FOOT_LEFT;
         uint8_t bit = side ? RF_CONTACT_RIGHT : RF_CONTACT_LEFT;
+        double stand = stand_height(ref, id, k - 1, bit, plane, tf, nf);
         for (size_t f = 0; f + 1 < nf; f++) {
             int64_t ta = tf[f], tb = tf[f + 1];
             if (!(contact_at(ref, id, ta) & bit) || !(contact_at(ref, id, tb) & bit))
@@ -245,17 +268,31 @@ static void feet(rf_take *ref, uint64_t id, const rf_vec3 *ours, size_t nf, cons
                 pen_max = -h;
             rf_vec3 c;
             if (ref_at(ref, id, k, ta, 0, &c)) {
-                lift += rf_ground_height(plane, a) - rf_ground_height(plane, c);
+                double l = rf_ground_height(plane, a) - rf_ground_height(plane, c);
+                lift += l;
+                lift_max = l > lift_max ? l : lift_max;
                 lifted++;
+            }
+            /* The heel: our Ankle joint above the reference's standing one
+             * (the toe may hold while the heel lifts). */
+            if (!isnan(stand)) {
+                rf_vec3 ha = apply(r, t, s, ours[f * NJ + k - 1]);
+                double l = rf_ground_height(plane, ha) - stand;
+                heel += l;
+                heel_max = l > heel_max ? l : heel_max;
+                heeled++;
+                if (frames)
+                    printf("heel %zu %s %.2f\n", f, side ? "right" : "left", 1000 * l);
             }
             contact++;
         }
     }
     printf("contact_share=%.3f\nskate_cms=%.3f\npenetration_mm=%.2f\npenetration_max_mm=%.2f\n"
-           "lift_mm=%.2f\n",
+           "lift_mm=%.2f\nlift_max_mm=%.2f\nheel_lift_mm=%.2f\nheel_lift_max_mm=%.2f\n",
            (double)contact / (2.0 * (double)(nf - 1)), dur > 0 ? 100 * skate / dur : 0.0,
            contact ? 1000 * pen / (double)contact : 0.0, 1000 * pen_max,
-           lifted ? 1000 * lift / (double)lifted : 0.0);
+           lifted ? 1000 * lift / (double)lifted : 0.0, 1000 * lift_max,
+           heeled ? 1000 * heel / (double)heeled : 0.0, 1000 * heel_max);
 }
 
 /* Prints "KIND NAME [NAME2] mean p95 samples" (cm) for the errors whose
@@ -530,7 +567,7 @@ int main(int argc, char **argv)
         }
         printf("frame %zu %.3f %.3f\n", f, 100 * js / (double)m, 100 * jm);
     }
-    feet(&ref, ids[body], ours, nf, tf, r, t, s);
+    feet(&ref, ids[body], ours, nf, tf, r, t, s, frames);
     free(err);
     free(tmp);
     free(tf);

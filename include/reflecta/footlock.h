@@ -18,13 +18,18 @@
  *     leg (the knee kept in its bending plane), the foot turned to the
  *     lock's rotation; the lock is blended in and out over `release`
  *     samples before and after the contact, so it lets go smoothly;
- *   - the root may move along the floor's normal by up to max_shift so
- *     that each locked leg keeps the extension it was solved with (0 by
- *     default: the root stays where the capture puts it, the export's
- *     fidelity to the capture first); where a locked ankle is then out of
- *     the leg's reach (the sensor's SpineBase rises while the feet stand),
- *     the leg straightens towards it and the heel lifts with the toe held
- *     at the lock;
+ *   - a locked ankle out of the leg's reach (the sensor's SpineBase rises
+ *     while the feet stand: Kinect stretches the legs of a performer who
+ *     raises an arm) straightens the leg towards it; the foot rises flat
+ *     up to 1 cm, then the heel lifts about the toe, which stays at the
+ *     lock (in the foot's upright plane); where the heel would lift more
+ *     than heel_lift, the root is lowered along the floor's normal by as
+ *     little as keeps it within that (at most max_drop, smoothed over
+ *     +-3 samples, never below the need): most of the capture's rise
+ *     stays in the export (its fidelity to the capture), the feet stand;
+ *   - with max_shift > 0 (--plant-feet) the root moves instead by up to
+ *     max_shift so that each locked leg keeps the extension it was solved
+ *     with;
  *   - outside contacts, a foot whose lowest point is below the floor is
  *     lifted onto it the same way.
  * Custom rigs and rigs without those bones are left as they are.
@@ -46,8 +51,13 @@ RF_BEGIN_DECL
 typedef struct {
     int release;         /**< samples over which a lock is blended in and out: 4 */
     float clearance;     /**< lowest height of a foot above the floor, metres: 0 */
-    float max_shift;     /**< the root moves at most this far along the normal, metres: 0 */
+    float max_shift;     /**< > 0: the root moves at most this far along the normal so that
+                              locked legs keep their extension (--plant-feet), metres: 0 */
     float max_off_floor; /**< no lock where the solved foot stays this high, metres: 0.10 */
+    float max_drop;      /**< with max_shift 0: the root is lowered at most this far, only where a
+                              locked leg cannot reach its lock with the heel within heel_lift:
+                              metres, 0.10 */
+    float heel_lift; /**< how far a heel may lift (about its toe) before the root drops: 0.045 */
 } rf_footlock_options;
 
 /** What the foot lock did. */

@@ -21,12 +21,16 @@
 #define GLIDE_MAX    0.10f  /* nor one that would glide faster (m/s): a step */
 #define OUT_OF_REACH 0.15f  /* nor a lock this far beyond the leg's reach */
 #define SLIDE_US     250000 /* a sliding foot follows its mean over +-0.25 s */
+#define DROP_SPAN    3      /* samples a root drop is smoothed over, either side */
+#define PIVOT_FROM   0.01f  /* a foot out of reach rises flat this far, then lifts its heel */
 void rf_footlock_options_init(rf_footlock_options *opt)
 {
     opt->release = 4;
     opt->clearance = 0.0f;
     opt->max_shift = 0.0f;
     opt->max_off_floor = 0.10f;
+    opt->max_drop = 0.10f;
+    opt->heel_lift = 0.045f;
 }
 
 void rf_footlock_contacts(uint8_t *out, const rf_motion *m, const rf_take *take)
@@ -107,6 +111,38 @@ static float lift_root(float dn, float disc)
     return t1 >= 0 ? t1 : t2 > 0 ? t2 : 0.0f;
 }
 
+/* The heel lifted about the toe: the ankle at distance len from the toe P
+ * and reach from the hip H, in the foot's upright plane (through P, the
+ * ankle *ankle and up: the ankle does not swing sideways), the one of the
+ * two nearest *ankle: into *ankle, 1; 0 (untouched) where there is none. */
+static int pivot_ankle(rf_vec3 *ankle, rf_vec3 H, float reach, rf_vec3 P, float len, rf_vec3 up)
+{
+    rf_vec3 f = rf_vec3_sub(P, *ankle);
+    f = rf_vec3_sub(f, rf_vec3_scale(up, rf_vec3_dot(f, up)));
+    if (!(len > 1e-4f) || rf_vec3_length(f) < 1e-4f)
+        return 0;
+    f = rf_vec3_normalize(f);
+    rf_vec3 side = rf_vec3_cross(up, f), hp = rf_vec3_sub(H, P), ap = rf_vec3_sub(*ankle, P);
+    float off = rf_vec3_dot(hp, side), r2 = reach * reach - off * off;
+    /* In the plane: x along f, y along up, the toe at the origin. */
+    float hx = rf_vec3_dot(hp, f), hy = rf_vec3_dot(hp, up), d = sqrtf(hx * hx + hy * hy);
+    if (r2 <= 0 || d < 1e-6f)
+        return 0;
+    float r = sqrtf(r2);
+    if (d > len + r || d < fabsf(len - r))
+        return 0;
+    float a = (len * len - r2 + d * d) / (2 * d), hh = len * len - a * a;
+    hh = hh > 0 ? sqrtf(hh) : 0;
+    float bx = a * hx / d, by = a * hy / d, px = -hy / d, py = hx / d;
+    float ax = rf_vec3_dot(ap, f), ay = rf_vec3_dot(ap, up);
+    float x1 = bx + hh * px, y1 = by + hh * py, x2 = bx - hh * px, y2 = by - hh * py;
+    int first = (x1 - ax) * (x1 - ax) + (y1 - ay) * (y1 - ay) <=
+                (x2 - ax) * (x2 - ax) + (y2 - ay) * (y2 - ay);
+    float x = first ? x1 : x2, y = first ? y1 : y2;
+    *ankle = rf_vec3_add(P, rf_vec3_add(rf_vec3_scale(f, x), rf_vec3_scale(up, y)));
+    return 1;
+}
+
 /* Two-bone IK of leg l of sample i towards s->target, s->target_rot. */
 void rf__footlock_ik(const rf_rig *rig, rf_quat *local, const leg *l, const leg_sample *s,
                      const rf_vec3 *wp, const rf_quat *wr, rf_vec3 up)
@@ -114,13 +150,29 @@ void rf__footlock_ik(const rf_rig *rig, rf_quat *local, const leg *l, const leg_
     rf_vec3 H = wp[l->up], K = wp[l->low], A = wp[l->foot];
     rf_quat Wp = wr[rig->bones[l->up].parent], Wu = wr[l->up], Wl = wr[l->low];
     float a = l->a, b = l->b;
-    /* Out of reach: the ankle rises straight above its target (the heel
-     * lifts) rather than sliding towards the hip. */
-    rf_vec3 goal = s->target, D = rf_vec3_sub(goal, H);
+    /* Out of reach: the heel lifts about the toe, which stays where the
+     * lock puts it (pivot_ankle), rather than the ankle sliding towards
+     * the hip; where even the toe is out of reach, the ankle rises
+     * straight above its target. */
+    rf_vec3 goal = s->target, D = rf_vec3_sub(goal, H), toe_at = goal;
     float reach = REACH * (a + b), dn = rf_vec3_dot(D, up);
     float disc = dn * dn - rf_vec3_dot(D, D) + reach * reach;
-    if (rf_vec3_length(D) > reach && disc >= 0)
-        goal = rf_vec3_add(goal, rf_vec3_scale(up, lift_root(dn, disc)));
+    int pivot = 0;
+    float rise = disc >= 0 ? lift_root(dn, disc) : INFINITY;
+    if (rf_vec3_length(D) > reach && rise > PIVOT_FROM) {
+        /* the foot raised PIVOT_FROM, then the heel about the toe */
+        rf_vec3 low = rf_vec3_add(goal, rf_vec3_scale(up, PIVOT_FROM));
+        toe_at = rf_vec3_add(low, rf_quat_rotate(s->target_rot, rig->bones[l->toe].offset));
+        rf_vec3 g = low;
+        pivot = pivot_ankle(&g, H, reach, toe_at, rf_vec3_length(rig->bones[l->toe].offset), up);
+        /* never a heel swung down below its lock (a hip behind the foot) */
+        if (pivot && rf_vec3_dot(rf_vec3_sub(g, low), up) < -1e-3f)
+            pivot = 0;
+        if (pivot)
+            goal = g;
+    }
+    if (rf_vec3_length(D) > reach && !pivot && disc >= 0)
+        goal = rf_vec3_add(goal, rf_vec3_scale(up, rise));
     rf_vec3 ht = rf_vec3_sub(goal, H);
     float c = rf_vec3_length(ht);
     if (!(c > 1e-6f) || a < 1e-6f || b < 1e-6f)
@@ -159,7 +211,11 @@ void rf__footlock_ik(const rf_rig *rig, rf_quat *local, const leg *l, const leg_
      * the lock puts it across the floor (raised straight up as little as
      * the foot's length needs). */
     rf_quat foot = s->target_rot;
-    if (rf_vec3_distance(T, s->target) > 1e-3f) {
+    if (pivot) {
+        rf_vec3 off = rf_quat_rotate(foot, rig->bones[l->toe].offset), to = rf_vec3_sub(toe_at, T);
+        if (rf_vec3_length(to) > 1e-4f && rf_vec3_length(off) > 1e-4f)
+            foot = rf_quat_normalize(rf_quat_mul(rf_quat_from_to(off, to), foot));
+    } else if (rf_vec3_distance(T, s->target) > 1e-3f) {
         rf_vec3 off = rf_quat_rotate(foot, rig->bones[l->toe].offset);
         float len = rf_vec3_length(off);
         rf_vec3 toe = rf_vec3_add(s->target, off), Dt = rf_vec3_sub(toe, T);
@@ -422,6 +478,69 @@ static float reach_drop(const floor_ctx *fc, rf_vec3 H, rf_vec3 T, float reach)
     return drop > 0 ? drop : 0.0f;
 }
 
+/* How far the heel of leg sample ls lifts about its toe (pivot_ankle)
+ * with the hip lowered by d: the ankle's height above its lock's. */
+static float heel_at(const floor_ctx *fc, const rf_rig *rig, const leg *l, const leg_sample *ls,
+                     float reach, float d)
+{
+    rf_vec3 H = rf_vec3_sub(ls->hip, rf_vec3_scale(fc->n, d)), D = rf_vec3_sub(ls->target, H);
+    if (rf_vec3_length(D) <= reach)
+        return 0.0f;
+    float dn = rf_vec3_dot(D, fc->n), disc = dn * dn - rf_vec3_dot(D, D) + reach * reach;
+    float rise = disc >= 0 ? lift_root(dn, disc) : INFINITY;
+    if (rise <= PIVOT_FROM)
+        return rise;
+    rf_vec3 A = rf_vec3_add(ls->target, rf_vec3_scale(fc->n, PIVOT_FROM)), low = A;
+    rf_vec3 off = rf_quat_rotate(ls->target_rot, rig->bones[l->toe].offset);
+    if (!pivot_ankle(&A, H, reach, rf_vec3_add(low, off), rf_vec3_length(off), fc->n) ||
+        height(fc, A) < height(fc, low) - 1e-3f)
+        return rise;
+    return height(fc, A) - height(fc, ls->target);
+}
+
+/* The least root drop (at most full, which lets the leg reach its lock)
+ * that keeps the heel within lift of its lock: bisection. */
+static float heel_drop(const floor_ctx *fc, const rf_rig *rig, const leg *l, const leg_sample *ls,
+                       float reach, float full, float lift)
+{
+    if (heel_at(fc, rig, l, ls, reach, 0) <= lift)
+        return 0.0f;
+    float lo = 0, hi = full;
+    for (int it = 0; it < 16; it++) {
+        float mid = 0.5f * (lo + hi);
+        if (heel_at(fc, rig, l, ls, reach, mid) <= lift)
+            hi = mid;
+        else
+            lo = mid;
+    }
+    return hi;
+}
+
+/* The root's drop where only reach needs it: drop[n..2n) the need of each
+ * sample (capped at max), its running maximum over +-DROP_SPAN samples
+ * averaged over as many (never below the need, no step) into drop[2n..3n). */
+static void reach_only(float *drop, size_t n, float max)
+{
+    float *need = drop + n, *out = drop + 2 * n, *peak = drop;
+    for (size_t i = 0; i < n; i++) {
+        float v = 0;
+        for (long d = -DROP_SPAN; d <= DROP_SPAN; d++) {
+            long j = (long)i + d;
+            if (j >= 0 && j < (long)n && need[j] > v)
+                v = need[j];
+        }
+        peak[i] = v > max ? max : v;
+    }
+    for (size_t i = 0; i < n; i++) {
+        double sum = 0;
+        for (long d = -DROP_SPAN; d <= DROP_SPAN; d++) {
+            long j = (long)i + d;
+            sum += peak[j < 0 ? 0 : j >= (long)n ? (long)n - 1 : j];
+        }
+        out[i] = (float)(sum / (2 * DROP_SPAN + 1));
+    }
+}
+
 /* The signed shift of the root along -n that puts hip H at distance ext
  * from T (the nearer solution), 0 when none. */
 static float root_shift(const floor_ctx *fc, rf_vec3 H, rf_vec3 T, float ext)
@@ -485,12 +604,15 @@ int rf_footlock_apply(rf_motion *m, uint8_t *contact, int mirror, const float pl
                              o.max_off_floor, &s[k * n])) < 0)
             goto out;
     }
-    /* 3. Move the root along the floor's normal so that each locked leg
-     * keeps the extension it was solved with (the knee as it bends in the
-     * data, the error going to the root rather than to a knee bent far
-     * forward): the deeper of the two legs' needs, weighted by the lock,
-     * averaged over +-release samples, and never less than what lets a
-     * locked leg reach at all. */
+    /* 3. Move the root along the floor's normal. By default (max_shift 0)
+     * only where a locked leg cannot reach its lock with the heel within
+     * heel_lift (heel_drop), smoothed (reach_only), at most max_drop.
+     * With max_shift (--plant-feet): so that each locked leg keeps the
+     * extension it was solved with (the knee as it bends in the data, the
+     * error going to the root rather than to a knee bent far forward): the
+     * deeper of the two legs' needs, weighted by the lock, averaged over
+     * +-release samples, and never less than what lets a locked leg reach
+     * at all. */
     for (size_t i = 0; i < n; i++) {
         int any = 0;
         float want = 0, need = 0;
@@ -504,6 +626,8 @@ int rf_footlock_apply(rf_motion *m, uint8_t *contact, int mirror, const float pl
             float d = ls->w * root_shift(&fc, ls->hip, ls->target, ext);
             want = !any || d > want ? d : want;
             float nd = reach_drop(&fc, ls->hip, ls->target, full);
+            if (o.max_shift <= 0 && nd > 0)
+                nd = heel_drop(&fc, &m->rig, &legs[k], ls, full, nd, o.heel_lift);
             need = nd > need ? nd : need;
             any = 1;
         }
@@ -511,7 +635,9 @@ int rf_footlock_apply(rf_motion *m, uint8_t *contact, int mirror, const float pl
         drop[n + i] = need;
     }
     int r = o.release > 0 ? o.release : 1;
-    for (size_t i = 0; i < n; i++) {
+    if (o.max_shift <= 0 && o.max_drop > 0)
+        reach_only(drop, n, o.max_drop);
+    for (size_t i = 0; o.max_shift > 0 && i < n; i++) {
         double sum = 0;
         for (int d = -r; d <= r; d++) {
             long j = (long)i + d;
