@@ -24,7 +24,7 @@
 #     and the default export's feet during the truth's contacts skating at
 #     most 6 cm/s and no more than the truth's own Foot joints do then (a
 #     walk's feet roll and turn within a contact: 6.3 cm/s on cmu_01_01;
-#     1 cm/s is the target on the standing captures).
+#     1 cm/s is the target on the standing captures), the live path's too.
 # Exit 77 (skip) only when Blender or protoc is absent and nothing failed.
 set -u
 BIN=${RF_BIN:?RF_BIN not set}
@@ -247,27 +247,32 @@ if [ -f "$SHARED/bvh/cmu_01_01.bvh" ] && [ -x "$TRUTHGEN" ] && [ -x "$SCORE" ]; 
             ! "$SCORE" "$t.bvh" "$t.truth.mocap" >"$t.score" ||
             ! "$BIN" convert -q "$t.truth.mocap" "$t.own.bvh" --rig kinect --filter none \
                 --no-foot-lock ||
-            ! "$SCORE" "$t.own.bvh" "$t.truth.mocap" >"$t.own.score"; then
+            ! "$SCORE" "$t.own.bvh" "$t.truth.mocap" >"$t.own.score" ||
+            ! "$SCORE" --live "$t.mocap" "$t.truth.mocap" >"$t.live.score"; then
             echo "FAIL: the moving performer at $v degrees (see $t.log)"
             fail=1
             continue
         fi
         python3 - "$t.json" "$t.truth.json" "$(get "$t.score" skate_cms)" "$v" \
-            "$(get "$t.own.score" skate_cms)" <<'PY' || fail=1
+            "$(get "$t.own.score" skate_cms)" "$(get "$t.live.score" skate_cms)" <<'PY' || fail=1
 import json, math, sys
 a = json.load(open(sys.argv[1]))["meta"]["floor"]
 b = json.load(open(sys.argv[2]))["meta"]["floor"]
 deg = math.degrees(math.acos(max(-1.0, min(1.0, sum(x * y for x, y in zip(a[:3], b[:3]))))))
-skate, own = float(sys.argv[3]), float(sys.argv[5])
+skate, own, live = float(sys.argv[3]), float(sys.argv[5]), float(sys.argv[6])
 # A walking performer's feet roll and turn while the detector calls them in
 # contact: the truth's own Foot joints travel `own` cm/s then (6.3 on
 # cmu_01_01). The export, from the noisy take, must hold them no worse
 # than that (the lock adds no travel of its own, whatever the view), and
 # within 6 cm/s (without the lock: 10 at 90 degrees).
-ok = deg <= 2.0 and own > 0 and skate <= min(own, 6.0)
+# Live (solve_score --live: the live chain, solve and foot lock frame by
+# frame) likewise: at 90 degrees the far foot is hidden for long spells, and
+# a lock that let go of it followed the solve's guess (7.4 cm/s before the
+# hidden foot's lock held on).
+ok = deg <= 2.0 and own > 0 and skate <= min(own, 6.0) and live <= min(own, 6.0)
 print("%s moving performer, %s degrees: floor %.2f degrees from the truth's (at most 2), feet "
-      "skate %.2f cm/s during the truth's contacts (at most 6 and the truth's own %.2f)" %
-      ("ok  " if ok else "FAIL", sys.argv[4], deg, skate, own))
+      "skate %.2f cm/s, live %.2f, during the truth's contacts (at most 6 and the truth's own "
+      "%.2f)" % ("ok  " if ok else "FAIL", sys.argv[4], deg, skate, live, own))
 sys.exit(0 if ok else 1)
 PY
     done

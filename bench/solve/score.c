@@ -260,6 +260,9 @@ static void feet(rf_take *ref, uint64_t id, const rf_vec3 *ours, size_t nf, cons
             rf_vec3 d = rf_vec3_sub(b, a);
             d = rf_vec3_sub(d, rf_vec3_scale(n, rf_vec3_dot(d, n)));
             skate += rf_vec3_length(d);
+            if (frames)
+                printf("skate %lld %s %.3f\n", (long long)tb, side ? "right" : "left",
+                       100 * rf_vec3_length(d));
             dur += (double)(tb - ta) * 1e-6;
             double h = 0.5 * (rf_ground_height(plane, a) + rf_ground_height(plane, b));
             if (h < 0)

@@ -95,8 +95,11 @@ RF_EXTERN int rf_footlock_apply(rf_motion *m, uint8_t *contact, int mirror, cons
  * then held; contacts from the causal detector (ground.h); a foot locks at
  * the mean of its first 8 samples in contact, is held through breaks of
  * the contact while it stays at its place (lets go, over 4 frames, once
- * it rises 3 cm or moves 8 cm), and never goes below the floor. The root is
- * not moved.
+ * it rises 3 cm or moves 8 cm), and never goes below the floor. A held
+ * foot the sensor cannot see (its Ankle and Foot both not Tracked: the far
+ * leg of a side view, which the solve can only guess) stays held for up to
+ * 30 frames while the solved hip is within the leg's length + 30 cm of it.
+ * The root is not moved.
  */
 typedef struct rf_footlock_live rf_footlock_live;
 

@@ -29,15 +29,17 @@
  *   - the soft hold (SOFT_FROM..SOFT_TO) on that mean, as on whole takes;
  *   - the held ankle never above the solved one (a straight leg shortened
  *     by a centimetre bends its knee far forward) nor below the floor. */
-#define LIVE_FLOOR_US    3000000 /* the floor refined over the first 3 s, then held */
-#define LIVE_FLOOR_MIN   10      /* foot samples before a first floor */
-#define LIVE_FLOOR_EVERY 5       /* frames between refits until then */
-#define LIVE_RELEASE     4       /* frames a lock takes to let go */
-#define LIVE_SETTLE      8       /* samples a new lock's place is the mean of */
-#define LIVE_SMOOTH      3       /* samples the solved ankle is averaged over */
+#define LIVE_FLOOR_US     3000000 /* the floor refined over the first 3 s, then held */
+#define LIVE_FLOOR_MIN    10      /* foot samples before a first floor */
+#define LIVE_FLOOR_EVERY  5       /* frames between refits until then */
+#define LIVE_RELEASE      4       /* frames a lock takes to let go */
+#define LIVE_SETTLE       8       /* samples a new lock's place is the mean of */
+#define LIVE_SMOOTH       3       /* samples the solved ankle is averaged over */
+#define LIVE_HIDDEN       30      /* frames a lock holds a foot the sensor cannot see */
+#define LIVE_HIDDEN_REACH 0.30f   /* m beyond the leg's length: the body walked away */
 
 typedef struct {
-    int locked, release, settle;
+    int locked, release, settle, hidden;
     rf_vec3 target, sum;
     rf_quat rot;
     rf_vec3 recent[LIVE_SMOOTH]; /* the last solved ankles */
@@ -145,8 +147,22 @@ static rf_quat toe_onto_floor(const floor_ctx *fc, const rf_rig *rig, const leg 
 /* One leg of a live pose: the lock's weight, after its state is moved on
  * by the contact on (or not) at time t and the solved ankle. */
 static float live_leg_step(live_leg *lg, const floor_ctx *fc, const rf_rig *rig, const leg *l,
-                           int on, rf_vec3 ankle, rf_quat foot_rot)
+                           int on, int hidden, rf_vec3 hip, rf_vec3 ankle, rf_quat foot_rot)
 {
+    /* A lock whose foot the sensor cannot see (both its joints guessed:
+     * the far leg of a side view) holds on for LIVE_HIDDEN frames while the
+     * leg can reach it: the solved foot is the guess, thrown about by
+     * centimetres a frame, and the detector says nothing. */
+    if (hidden && lg->locked) {
+        lg->hidden++;
+        if (lg->hidden <= LIVE_HIDDEN &&
+            rf_vec3_distance(hip, lg->target) <= l->a + l->b + LIVE_HIDDEN_REACH)
+            return 1.0f;
+        lg->locked = 0;
+        lg->release = LIVE_RELEASE;
+    } else if (!hidden) {
+        lg->hidden = 0;
+    }
     lg->recent[lg->head] = ankle;
     lg->head = (lg->head + 1) % LIVE_SMOOTH;
     lg->nrecent += lg->nrecent < LIVE_SMOOTH;
@@ -187,6 +203,18 @@ static float live_leg_step(live_leg *lg, const floor_ctx *fc, const rf_rig *rig,
     return w * soft_hold(fc, mean, lg->target);
 }
 
+/* 1 when neither the Ankle nor the Foot of the performer's leg side
+ * (RF_LEFT, RF_RIGHT) of body body_id is Tracked in frame. */
+static int leg_hidden(const rf_frame *frame, uint64_t body_id, int side)
+{
+    int ankle = side == RF_LEFT ? RF_KJ_ANKLE_LEFT : RF_KJ_ANKLE_RIGHT;
+    for (uint32_t b = 0; b < frame->body_count; b++)
+        if (frame->bodies[b].id == body_id)
+            return frame->bodies[b].joints[ankle].state != RF_TRACK_TRACKED &&
+                   frame->bodies[b].joints[ankle + 1].state != RF_TRACK_TRACKED;
+    return 0;
+}
+
 int rf_footlock_live_apply(rf_footlock_live *fl, const rf_rig *rig, const rf_frame *frame,
                            const rf_take_meta *meta, uint64_t body_id, rf_pose *pose)
 {
@@ -218,11 +246,12 @@ int rf_footlock_live_apply(rf_footlock_live *fl, const rf_rig *rig, const rf_fra
             continue;
         int perf = fl->mirror ? 1 - k : k;
         int on = (contact & (perf == RF_LEFT ? RF_CONTACT_LEFT : RF_CONTACT_RIGHT)) != 0;
+        int hidden = leg_hidden(frame, body_id, perf);
         leg_sample ls;
         ls.ankle = wp[l.foot];
         ls.foot_rot = wr[l.foot];
         live_leg *lg = &fl->leg[k];
-        float w = live_leg_step(lg, &fc, rig, &l, on, ls.ankle, ls.foot_rot);
+        float w = live_leg_step(lg, &fc, rig, &l, on, hidden, wp[l.up], ls.ankle, ls.foot_rot);
         /* Held across the floor; never above the solved ankle (a straight
          * leg shortened by a centimetre bends its knee far forward), never
          * below the floor. */

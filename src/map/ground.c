@@ -365,17 +365,21 @@ void rf_contact_options_init(rf_contact_options *opt)
     opt->min_us = 100000;
 }
 
-#define CD_RING   16
-#define CD_SLOTS  (2 * RF_MAX_BODIES)
-#define CD_SPAN   100000 /* speed over the last 0.1 s */
-#define CD_GAP_US 500000 /* a body unseen this long starts over */
+#define CD_RING      16
+#define CD_SLOTS     (2 * RF_MAX_BODIES)
+#define CD_SPAN      100000 /* speed over the last 0.1 s */
+#define CD_GAP_US    500000 /* a body unseen this long starts over */
+#define CD_RISE      0.065f /* the Ankle above the Foot joint, m, until measured */
+#define CD_RISE_RATE 0.05f  /* how fast its measure follows */
 
 typedef struct {
     uint64_t id;
     int used;
     int64_t t[CD_RING];
-    rf_vec3 p[2][CD_RING]; /* per foot: the mean of Foot and Ankle */
-    uint8_t ok[2][CD_RING];
+    rf_vec3 p[2][CD_RING];                   /* per foot: the mean of Foot and Ankle */
+    rf_vec3 a[2][CD_RING];                   /* per foot: the Ankle */
+    uint8_t ok[2][CD_RING], aok[2][CD_RING]; /* p usable; the Ankle tracked */
+    float rise[2];  /* the Ankle's height above the Foot joint, both tracked */
     size_t n, head; /* samples in the ring; the next write */
     uint8_t contact;
     int64_t last_t;
@@ -438,14 +442,16 @@ static cd_slot *cd_find(rf_contact_detector *cd, uint64_t id, int64_t t)
 /* Horizontal speed of foot k over the last CD_SPAN (or as far back as its
  * samples go unbroken), or -1 when unknown: no earlier sample of that foot
  * in the ring. A foot that was just hidden is not taken to stand still. */
-static float cd_speed(const rf_contact_detector *cd, const cd_slot *s, int k)
+static float cd_speed(const rf_contact_detector *cd, const cd_slot *s, int k, int by_ankle)
 {
     size_t now = (s->head + CD_RING - 1) % CD_RING, far = now;
-    if (!s->ok[k][now])
+    const uint8_t *ok = by_ankle ? s->aok[k] : s->ok[k];
+    const rf_vec3 *p = by_ankle ? s->a[k] : s->p[k];
+    if (!ok[now])
         return -1.0f;
     for (size_t back = 1; back < s->n; back++) {
         size_t i = (s->head + CD_RING - 1 - back) % CD_RING;
-        if (!s->ok[k][i])
+        if (!ok[i])
             break;
         far = i;
         if (s->t[now] - s->t[i] >= CD_SPAN)
@@ -454,7 +460,7 @@ static float cd_speed(const rf_contact_detector *cd, const cd_slot *s, int k)
     int64_t dt = s->t[now] - s->t[far];
     if (far == now || dt <= 0)
         return -1.0f;
-    rf_vec3 d = rf_vec3_sub(s->p[k][now], s->p[k][far]);
+    rf_vec3 d = rf_vec3_sub(p[now], p[far]);
     rf_vec3 nrm = rf_vec3_make(cd->plane[0], cd->plane[1], cd->plane[2]);
     d = rf_vec3_sub(d, rf_vec3_scale(nrm, rf_vec3_dot(d, nrm)));
     return rf_vec3_length(d) / (float)((double)dt * 1e-6);
@@ -482,6 +488,14 @@ void rf_contact_detector_update(rf_contact_detector *cd, rf_frame *frame)
                           (fj->state == RF_TRACK_TRACKED || aj->state == RF_TRACK_TRACKED);
             s->p[k][w] =
                 joint_ok(aj) ? rf_vec3_scale(rf_vec3_add(fj->pos, aj->pos), 0.5f) : fj->pos;
+            s->a[k][w] = aj->pos;
+            s->aok[k][w] = body->state != RF_TRACK_NOT_TRACKED && aj->state == RF_TRACK_TRACKED &&
+                           rf_vec3_is_finite(aj->pos);
+            if (s->aok[k][w] && fj->state == RF_TRACK_TRACKED && rf_vec3_is_finite(fj->pos)) {
+                float r =
+                    rf_ground_height(cd->plane, aj->pos) - rf_ground_height(cd->plane, fj->pos);
+                s->rise[k] = s->rise[k] == 0 ? r : s->rise[k] + CD_RISE_RATE * (r - s->rise[k]);
+            }
         }
         s->head = (s->head + 1) % CD_RING;
         if (s->n < CD_RING)
@@ -491,8 +505,14 @@ void rf_contact_detector_update(rf_contact_detector *cd, rf_frame *frame)
                 s->contact &= (uint8_t)~bit[k];
                 continue;
             }
-            float h = rf_ground_height(cd->plane, body->joints[foot[k]].pos);
-            float v = cd_speed(cd, s, k);
+            /* A guessed Foot beside a tracked Ankle (the far foot of a side
+             * view): the Ankle says how high and how fast, less its usual
+             * height above the Foot joint. */
+            int by_ankle = body->joints[foot[k]].state != RF_TRACK_TRACKED && s->aok[k][w];
+            float h = by_ankle ? rf_ground_height(cd->plane, body->joints[ankle[k]].pos) -
+                                     (s->rise[k] != 0 ? s->rise[k] : CD_RISE)
+                               : rf_ground_height(cd->plane, body->joints[foot[k]].pos);
+            float v = cd_speed(cd, s, k, by_ankle);
             if (s->contact & bit[k]) {
                 if (h > cd->opt.off_height || h < -cd->opt.off_height || v > cd->opt.off_speed)
                     s->contact &= (uint8_t)~bit[k];
