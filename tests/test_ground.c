@@ -404,6 +404,56 @@ static void test_hidden_foot(void)
 /* Legs folded up by the sensor (Kinect v2 calls them Tracked when the
  * legs are out of view: the "feet" at knee height, 0.2 m below the hips)
  * say nothing about the floor; the inferred feet of extended legs do. */
+/* A standing foot hidden for half a second (the far leg of a side view:
+ * its Ankle and Foot Inferred, their guesses wandering a couple of cm):
+ * the whole-take contact holds through it; one that steps away while
+ * hidden is not held past where it left. */
+static void test_hidden_stance(void)
+{
+    rf_take_meta meta;
+    rf_take take;
+    rf_frame fr;
+    rf_take_meta_init_kinect(&meta);
+    REQUIRE(rf_take_init(&take, &meta) == 0);
+    REQUIRE(rf_frame_init(&fr, RF_KJ_COUNT) == 0);
+    for (int i = 0; i < 90; i++) {
+        rf_frame_clear(&fr);
+        fr.flags = RF_FRAME_BODY;
+        fr.t_us = (int64_t)i * 33333;
+        rf_body *b = rf_frame_add_body(&fr, 7);
+        for (int j = 0; j < RF_KJ_COUNT; j++) {
+            b->joints[j].state = RF_TRACK_TRACKED;
+            b->joints[j].pos = rf_vec3_make(0, 0, 2);
+        }
+        /* The left foot stands, hidden in frames 20..34 (wandering 2 cm);
+         * then, hidden again from 55, it steps 40 cm away by frame 65. */
+        int hidden = (i >= 20 && i < 35) || i >= 55;
+        float wander = hidden ? 0.02f * sinf((float)i) : 0.0f;
+        float step = i < 55 ? 0.0f : i < 65 ? 0.04f * (float)(i - 55) : 0.4f;
+        for (int j = RF_KJ_ANKLE_LEFT; j <= RF_KJ_FOOT_LEFT; j++)
+            b->joints[j].state = hidden ? RF_TRACK_INFERRED : RF_TRACK_TRACKED;
+        b->joints[RF_KJ_ANKLE_LEFT].pos = rf_vec3_make(-0.1f + wander + step, -0.93f, 2.0f);
+        b->joints[RF_KJ_FOOT_LEFT].pos = rf_vec3_make(-0.1f + wander + step, -0.99f, 1.9f);
+        b->joints[RF_KJ_ANKLE_RIGHT].pos = rf_vec3_make(0.1f, -0.93f, 2.0f);
+        b->joints[RF_KJ_FOOT_RIGHT].pos = rf_vec3_make(0.1f, -0.99f, 1.9f);
+        REQUIRE(rf_take_append(&take, &fr) == 0);
+    }
+    float plane[4] = {0, 1, 0, 1.0f};
+    REQUIRE(rf_ground_contacts(&take, plane, NULL) > 0);
+    int held = 0, stepped = 0;
+    for (int i = 20; i < 35; i++)
+        held += (take.frames[i].bodies[0].contact & RF_CONTACT_LEFT) != 0;
+    for (int i = 60; i < 90; i++)
+        stepped += (take.frames[i].bodies[0].contact & RF_CONTACT_LEFT) != 0;
+    printf("  a standing foot hidden 15 frames: %d in contact; one stepping away hidden: %d of "
+           "30 after it left\n",
+           held, stepped);
+    CHECK(held == 15);
+    CHECK(stepped == 0);
+    rf_frame_dispose(&fr);
+    rf_take_dispose(&take);
+}
+
 static void test_folded_legs(void)
 {
     rf_take_meta meta;
@@ -613,6 +663,7 @@ int main(int argc, char **argv)
     RUN(test_side_view);
     RUN(test_hysteresis);
     RUN(test_hidden_foot);
+    RUN(test_hidden_stance);
     RUN(test_folded_legs);
     RUN(test_round_trip);
     RUN(test_live);

@@ -23,9 +23,13 @@
  * above off_height or over off_speed. Speed is the horizontal speed of the
  * foot's joints over the last 0.1 s. A Foot joint the sensor guessed beside
  * a tracked Ankle (the far foot of a side view): the Ankle's height, less
- * its height above the Foot joint while both were tracked, and its speed. The detector is causal
- * (live: one sample at a time); on a whole take rf_ground_contacts also drops contacts shorter than
- * min_us and bridges breaks shorter than min_us. Contacts are written into the take
+ * its height above the Foot joint while both were tracked, and its speed.
+ * The detector is causal (live: one sample at a time); on a whole take
+ * rf_ground_contacts also drops contacts shorter than min_us, bridges
+ * breaks shorter than min_us, and grows a contact into the samples next to
+ * it where the foot is hidden (its Ankle and Foot not Tracked) while the
+ * guessed ankle stays within 8 cm of the contact's end, up to 0.5 s.
+ * Contacts are written into the take
  * (rf_body.contact), where .mocap, the take JSON and the exporters find them.
  *
  * Standard space (rf_ground_space). The exports' convention: origin under

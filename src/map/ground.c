@@ -525,6 +525,9 @@ void rf_contact_detector_update(rf_contact_detector *cd, rf_frame *frame)
     }
 }
 
+#define GROW_HIDDEN_US   500000 /* a contact grows into a hidden foot's samples up to 0.5 s */
+#define GROW_HIDDEN_MOVE 0.08f  /* while its guessed ankle stays within 8 cm */
+
 /* Whole takes: bridges short breaks, then drops short contacts, of one
  * body's foot: idx[] are its samples (frame indices, body slots). */
 static long contacts_clean(rf_take *take, const size_t *fi, const uint8_t *bi, size_t n,
@@ -542,6 +545,37 @@ static long contacts_clean(rf_take *take, const size_t *fi, const uint8_t *bi, s
                 SAMPLE(j).contact |= bit;
         last_on = i;
     }
+    /* Grow: a contact into the samples next to it where the sensor could
+     * not see the foot (its Ankle and Foot not Tracked: the far leg of a
+     * side view; the detector needs one) while the guessed ankle stays
+     * within GROW_HIDDEN_MOVE of the contact's end, up to GROW_HIDDEN_US. */
+    int ankle = bit == RF_CONTACT_LEFT ? RF_KJ_ANKLE_LEFT : RF_KJ_ANKLE_RIGHT;
+#define HIDDEN(i)                                                                                  \
+    (SAMPLE(i).joints[ankle].state != RF_TRACK_TRACKED &&                                          \
+     SAMPLE(i).joints[ankle + 1].state != RF_TRACK_TRACKED)
+    for (size_t i = 0; i < n;) {
+        if (!(SAMPLE(i).contact & bit)) {
+            i++;
+            continue;
+        }
+        size_t j = i;
+        while (j + 1 < n && (SAMPLE(j + 1).contact & bit))
+            j++;
+        rf_vec3 at = SAMPLE(i).joints[ankle].pos;
+        for (size_t k = i; k-- > 0 && !(SAMPLE(k).contact & bit) && HIDDEN(k) &&
+                           TIME(i) - TIME(k) <= GROW_HIDDEN_US &&
+                           rf_vec3_distance(SAMPLE(k).joints[ankle].pos, at) <= GROW_HIDDEN_MOVE;)
+            SAMPLE(k).contact |= bit;
+        at = SAMPLE(j).joints[ankle].pos;
+        size_t k = j + 1;
+        for (; k < n && !(SAMPLE(k).contact & bit) && HIDDEN(k) &&
+               TIME(k) - TIME(j) <= GROW_HIDDEN_US &&
+               rf_vec3_distance(SAMPLE(k).joints[ankle].pos, at) <= GROW_HIDDEN_MOVE;
+             k++)
+            SAMPLE(k).contact |= bit;
+        i = k;
+    }
+#undef HIDDEN
     /* Drop: contacts shorter than two thirds of min_us. */
     long on = 0;
     for (size_t i = 0; i < n;) {
