@@ -50,6 +50,15 @@ static double keys_bytes(const keys_ctx *x)
     return sum + (any ? 4.0 * (double)x->n : 0.0);
 }
 
+/* c's values at the samples', rounded as written. */
+static void keys_samples(const keys_ctx *x, keys_curve *c)
+{
+    size_t n = x->n * (size_t)c->comps;
+    double q = c->kind == KC_ROT ? x->in->rot_quantum : 0;
+    for (size_t k = 0; k < n; k++)
+        c->kv[k] = q > 0 ? (float)(round(c->v[k] / q) * q) : c->v[k];
+}
+
 int rf__keys_dense(keys_ctx *x, const keys_xform *orig, const rf_keys_options *opt, keys_xform *w,
                    double *local, double *mm, double *deg)
 {
@@ -66,7 +75,7 @@ int rf__keys_dense(keys_ctx *x, const keys_xform *orig, const rf_keys_options *o
     for (size_t ci = 0; ci < nc; ci++) {
         keys_curve *c = &x->c[ci];
         size_t m = 0, comps = (size_t)c->comps;
-        double own, shared, q = c->kind == KC_ROT ? in->rot_quantum : 0;
+        double own, shared;
         if (!c->key)
             continue;
         memcpy(key + ci * n, c->key, n);
@@ -77,17 +86,24 @@ int rf__keys_dense(keys_ctx *x, const keys_xform *orig, const rf_keys_options *o
         if (c->fitv || m == n || (double)m * own <= (double)n * shared)
             continue;
         memset(c->key, 1, n);
-        for (size_t k = 0; k < n * comps; k++)
-            c->kv[k] = q > 0 ? (float)(round(c->v[k] / q) * q) : c->v[k];
+        keys_samples(x, c);
         c->full = 1;
         made++;
     }
     if (made > 0) {
         size_t bad = 1;
+        int reset = 0;
         for (int pass = 0; pass < KEYS_MAX_PASSES && bad > 0; pass++) {
             bad = rf__keys_check(x, orig, opt, w, local, &m1, &d1);
-            if (bad > 0 && rf__keys_add_back(x) == 0)
+            if (bad == 0 || rf__keys_add_back(x) > 0)
+                continue;
+            /* Out of the bound at frames keyed on every curve above: keys
+             * whose values pruning fitted. They take the samples' (once). */
+            if (reset++)
                 break;
+            for (size_t ci = 0; ci < nc; ci++)
+                if (x->c[ci].key && !x->c[ci].full)
+                    keys_samples(x, &x->c[ci]);
         }
         if (bad == 0) {
             rf__keys_prune(x, orig, opt, 1.0, w, local);
