@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# shellcheck disable=SC2086 # the take lines split into words on purpose
 # bench/files/run.sh BUILD_DIR - issue 17's file sizes: the glTF (.glb)
 # and Unity .anim exports of real and synthetic takes, written by the
 # build under test and by the baseline (RF_BENCH_BASE, default
@@ -19,12 +20,14 @@ shared=${RF_SHARED_DATA:-$root/../shared/data}
 results=$here/RESULTS.md
 py=$root/tests/blender_gltf_fk.py
 [ -x "$cli" ] || { echo "files bench: $cli not built" >&2; exit 1; }
-[ -x "$base" ] || { echo "files bench: no baseline $base (RF_BENCH_BASE)" >&2; exit 1; }
+[ -x "$base" ] || { echo "files bench: no baseline $base (RF_BENCH_BASE): skipped" >&2; exit 0; }
 
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-# The takes: NAME INPUT FPS (Blender's frame rate for the FK check).
-takes=("ges01 $root/tests/data/Ges01_wavehand.csv 30")
+# The takes: NAME INPUT FPS (Blender's frame rate for the FK check) and
+# convert's options.
+ges=$root/tests/data/Ges01_wavehand.csv
+takes=("ges01 $ges 30" "ges01_kinect $ges 30 --rig kinect" "ges01_mixamo $ges 30 --rig mixamo")
 echo "files bench: recording the demo's 10 s synthetic take"
 if "$cli" serve --source synthetic --listen "unix:$work/s.sock" --record "$work/demo10.mocap" \
     --duration 10 -q && [ -s "$work/demo10.mocap" ]; then
@@ -35,14 +38,13 @@ fi
 : >"$work/jobs.txt"
 for t in "${takes[@]}"; do
     set -- $t
-    "$base" convert -q "$2" "$work/$1.base.glb"
-    "$cli" convert -q "$2" "$work/$1.glb"
-    "$cli" convert -q "$2" "$work/$1.nomesh.glb" --mesh none
-    "$cli" convert -q "$2" "$work/$1.all.glb" --keys all
+    "$base" convert -q "$2" "$work/$1.base.glb" "${@:4}"
+    "$cli" convert -q "$2" "$work/$1.glb" "${@:4}"
+    "$cli" convert -q "$2" "$work/$1.nomesh.glb" --mesh none "${@:4}"
+    "$cli" convert -q "$2" "$work/$1.all.glb" --keys all "${@:4}"
     echo "$work/$1.glb $work/$1 $3" >>"$work/jobs.txt"
     echo "$work/$1.all.glb $work/$1.all $3" >>"$work/jobs.txt"
 done
-ges=$root/tests/data/Ges01_wavehand.csv
 "$base" convert -q "$ges" "$work/ges01.base.anim"
 "$cli" convert -q "$ges" "$work/ges01.anim"
 
@@ -56,11 +58,15 @@ fi
 {
     echo "# bench/files: issue 17's export sizes"
     echo
-    echo "\`bash bench/files/run.sh BUILD\` at $(git -C "$root" rev-parse --short HEAD) against"
+    rev=$(git -C "$root" rev-parse --short HEAD)
+    [ -z "$(git -C "$root" status --porcelain --untracked-files=no -- . ':!bench/files/RESULTS.md')" ] ||
+        rev="$rev (with changes)"
+    echo "\`bash bench/files/run.sh BUILD\` at $rev against"
     echo "the baseline \`$base\` (the code as issue 17 was filed). Bytes; \"anim\" is"
     echo "the animation data (the binary of every accessor an animation sampler uses, each"
     echo "once): times + rotation + translation + weights; \"other\" the mesh, skin and"
     echo "padding; \"keys\" the entries of the time accessors. Sizes do not depend on load."
+    echo "README.md says what they show."
     echo
     echo "| take | file | bytes | JSON | other | anim | times | rotation | translation | weights | channels | keys | anim vs baseline | file vs baseline |"
     echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
