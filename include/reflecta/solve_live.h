@@ -8,8 +8,8 @@
  * between good samples on both sides. Live, only the past is known, so a
  * live solver keeps
  *   - a history of the body's samples (up to 60 s), from which the rest
- *     pose is estimated as solve.h describes: every 4 samples in the first
- *     5 s, then every n/16 samples (n the samples so far), then held, so
+ *     pose is estimated as solve.h describes: every 8 samples in the first
+ *     5 s, then every n/32 samples (n the samples so far), then held, so
  *     bone lengths settle within the first seconds and keep refining with
  *     the take (the legs ease into each estimate, so that a foot held on
  *     the floor does not slide as they change); the sensor's twist offsets
@@ -19,7 +19,7 @@
  *     holds then only look back (an untracked bone keeps its last good
  *     rotation, flagged RF_JOINT_FILLED), and its twist and spin guards
  *     see a third of a second of context. The fit of solve.h refines only the
- *     newest sample, warm-started from the last output, so a live pose
+ *     newest sample (four iterations), warm-started from the last output, so a live pose
  *     is the whole-take fit's one frame at a time (on the shared captures
  *     its FK error is within 0.1 cm of the whole take's, bench/solve).
  * A face tracker's head pose (a frame's face with has_head) gives the Head

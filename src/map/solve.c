@@ -848,6 +848,13 @@ static int rig_builtin(rf_rig *rig, const char *name)
 #define FIT_RAY_INFERRED 0.0f
 #define FIT_W_FILLED     0.25f
 #define FIT_ITERATIONS   2
+/* The live solve refines only its newest sample, in one pass and warm from
+ * the last output: four iterations there. On the synthetic side views and
+ * two-performer takes (bench/solve, solve_score --live --filter none)
+ * that lowers the live true error by 0.1 to 0.3 cm (cmu_02_01 at 90
+ * degrees 2.42 to 2.14 cm, two performers at 45 degrees 1.60 to 1.44);
+ * the shared captures move by 0.01; about 12 us a frame more. */
+#define FIT_ITERATIONS_LIVE 4
 /* The previous sample's fit is a candidate start up to this gap. */
 #define FIT_WARM_GAP_US 200000
 
@@ -928,7 +935,8 @@ static void fit_samples(rf_motion *m, const rf__body_samples *s, size_t fit_from
         rf_pose pose;
         rf_motion_pose(m, f, &pose);
         int warm = have_last && f > 0 && s->t[f] - s->t[f - 1] <= FIT_WARM_GAP_US;
-        rf__fit_pose(&fm, &pose, target, weight, share, FIT_ITERATIONS, warm ? &last : NULL);
+        rf__fit_pose(&fm, &pose, target, weight, share,
+                     fit_from > 0 ? FIT_ITERATIONS_LIVE : FIT_ITERATIONS, warm ? &last : NULL);
         last = pose;
         have_last = 1;
         m->root[f] = pose.root;
