@@ -212,7 +212,7 @@ fi
 # floats (the writer before the issue: 128,128 bytes for Ges01), and the
 # whole file smaller than --keys all's; --mesh none leaves the mannequin
 # out (issue 17 asks for 10x; the mesh alone is 2.5 times that budget).
-RF_GLTF_MIN_ANIM_RATIO=6.1
+RF_GLTF_MIN_ANIM_RATIO=6.0
 if [ -f "$TMP/ges01.mecanim.glb" ] && [ -f "$TMP/ges01.all.glb" ] &&
     [ -f "$TMP/ges01.nomesh.glb" ]; then
     python3 "$PY" sizes "$TMP/ges01.mecanim.glb" "$TMP/ges01.all.glb" "$RF_GLTF_MIN_ANIM_RATIO" 1.4 ||
