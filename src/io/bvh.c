@@ -1,6 +1,8 @@
 /*
  * bvh.c - reading Biovision hierarchy files: a tokenizer over the whole
- * buffer that tracks line and column, and the raw document (rf_bvh). Its
+ * buffer that tracks line and column, the MOTION section, and the raw
+ * document (rf_bvh). The HIERARCHY section's joints are built in
+ * bvh_hierarchy.c, a file's text is mapped or read in bvh_file.c; the
  * writer is bvh_write.c; forward kinematics and the take reader behind
  * rf_reader are bvh_take.c.
  *
@@ -14,7 +16,7 @@
  * double strtod returns. Longer or more extreme numbers are scaled in a few
  * steps, within a few double ulps, far below float precision.
  */
-/* MAP_POPULATE and MADV_POPULATE_WRITE (Linux, used when defined). */
+/* MADV_POPULATE_WRITE (Linux, used when defined). */
 #define _DEFAULT_SOURCE
 
 #include "reflecta/bvh.h"
@@ -25,10 +27,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
-#include "io_impl.h"
+#include "bvh_impl.h"
 #include "reflecta/error.h"
 #include "reflecta/take.h"
 #include "reflecta/sys/error.h"
@@ -36,24 +37,6 @@
 /* ================================================================== */
 /* Tokenizer                                                           */
 /* ================================================================== */
-
-typedef struct {
-    const char *p;          /* next byte */
-    const char *end;        /* one past the last byte */
-    const char *line_start; /* first byte of the current line */
-    long line;              /* 1-based */
-    const char *name;       /* file name for errors */
-} bvh_lex;
-
-typedef struct {
-    long line, col;
-} bvh_pos;
-
-typedef struct {
-    const char *s;
-    size_t n;
-    bvh_pos at;
-} bvh_tok;
 
 static int bvh_is_space(char c)
 {
@@ -70,25 +53,18 @@ static char bvh_lower(char c)
     return (c >= 'A' && c <= 'Z') ? (char)(c - 'A' + 'a') : c;
 }
 
-static bvh_pos lex_pos_of(const bvh_lex *lx, const char *q)
+bvh_pos rf__bvh_lex_pos_of(const bvh_lex *lx, const char *q)
 {
     bvh_pos at = {lx->line, (long)(q - lx->line_start) + 1};
     return at;
 }
 
-static bvh_pos lex_pos(const bvh_lex *lx)
+bvh_pos rf__bvh_lex_pos(const bvh_lex *lx)
 {
-    return lex_pos_of(lx, lx->p);
+    return rf__bvh_lex_pos_of(lx, lx->p);
 }
 
-/* Records a parse error at a position; returns code. */
-static int lex_fail(const bvh_lex *lx, int code, bvh_pos at, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 4, 5)))
-#endif
-    ;
-
-static int lex_fail(const bvh_lex *lx, int code, bvh_pos at, const char *fmt, ...)
+int rf__bvh_lex_fail(const bvh_lex *lx, int code, bvh_pos at, const char *fmt, ...)
 {
     char msg[400];
     va_list ap;
@@ -100,7 +76,7 @@ static int lex_fail(const bvh_lex *lx, int code, bvh_pos at, const char *fmt, ..
 
 /* A printable excerpt of the text at q for messages ("end of file" at the
  * end): up to the next white space, at most 24 bytes. */
-static const char *lex_show(const bvh_lex *lx, const char *q, char *buf, size_t size)
+const char *rf__bvh_lex_show(const bvh_lex *lx, const char *q, char *buf, size_t size)
 {
     size_t n = 0;
     if (q >= lx->end)
@@ -137,10 +113,10 @@ static void lex_skip_blank(bvh_lex *lx)
 }
 
 /* The next word; '{' and '}' are words of their own. n == 0 at the end. */
-static bvh_tok lex_next(bvh_lex *lx)
+bvh_tok rf__bvh_lex_next(bvh_lex *lx)
 {
     lex_skip_space(lx);
-    bvh_tok t = {lx->p, 0, lex_pos(lx)};
+    bvh_tok t = {lx->p, 0, rf__bvh_lex_pos(lx)};
     const char *p = lx->p;
     if (p < lx->end && (*p == '{' || *p == '}'))
         p++;
@@ -153,7 +129,7 @@ static bvh_tok lex_next(bvh_lex *lx)
 }
 
 /* Case-insensitive match of a token against a lower-case keyword. */
-static int tok_is(bvh_tok t, const char *kw)
+int rf__bvh_tok_is(bvh_tok t, const char *kw)
 {
     size_t n = strlen(kw);
     if (t.n != n)
@@ -181,10 +157,10 @@ static int lex_match(bvh_lex *lx, const char *kw)
 
 /* A joint name: the rest of the line up to '{' or the end of the line,
  * trimmed. Names may hold ':' (mixamorig:Hips) and inner spaces. */
-static bvh_tok lex_name(bvh_lex *lx)
+bvh_tok rf__bvh_lex_name(bvh_lex *lx)
 {
     lex_skip_blank(lx);
-    bvh_tok t = {lx->p, 0, lex_pos(lx)};
+    bvh_tok t = {lx->p, 0, rf__bvh_lex_pos(lx)};
     const char *p = lx->p;
     while (p < lx->end && *p != '\n' && *p != '{')
         p++;
@@ -298,36 +274,37 @@ static inline int bvh_scan_number(const char **pp, const char *end, double *out)
 }
 
 /* A number in the hierarchy or the motion header; what names it in errors. */
-static int lex_number(bvh_lex *lx, double *out, const char *what)
+int rf__bvh_lex_number(bvh_lex *lx, double *out, const char *what)
 {
     char show[32];
     bvh_lex before = *lx;
     lex_skip_space(lx);
-    bvh_pos at = lex_pos(lx);
+    bvh_pos at = rf__bvh_lex_pos(lx);
     const char *p = lx->p;
     double v;
     if (!bvh_scan_number(&p, lx->end, &v) ||
         (p < lx->end && !bvh_is_space(*p) && *p != '{' && *p != '}'))
         /* A missing number is reported at the end of the line it is missing
          * from, not at the next line's keyword. */
-        return lex_fail(lx, lx->p == lx->end ? RF_ETRUNC : RF_EPARSE,
-                        lx->line == before.line ? at : lex_pos(&before),
-                        "expected a number for %s, found %s", what,
-                        lex_show(lx, lx->p, show, sizeof show));
+        return rf__bvh_lex_fail(lx, lx->p == lx->end ? RF_ETRUNC : RF_EPARSE,
+                                lx->line == before.line ? at : rf__bvh_lex_pos(&before),
+                                "expected a number for %s, found %s", what,
+                                rf__bvh_lex_show(lx, lx->p, show, sizeof show));
     if (!(fabs(v) <= RF_BVH_MAX_MAGNITUDE))
-        return lex_fail(lx, RF_ERANGE, at, "%s %s is out of range (magnitude over %g)", what,
-                        lex_show(lx, lx->p, show, sizeof show), RF_BVH_MAX_MAGNITUDE);
+        return rf__bvh_lex_fail(lx, RF_ERANGE, at, "%s %s is out of range (magnitude over %g)",
+                                what, rf__bvh_lex_show(lx, lx->p, show, sizeof show),
+                                RF_BVH_MAX_MAGNITUDE);
     lx->p = p;
     *out = v;
     return 0;
 }
 
 /* A non-negative decimal integer at most max (on the current line). */
-static int lex_count(bvh_lex *lx, uint64_t max, uint64_t *out, const char *what)
+int rf__bvh_lex_count(bvh_lex *lx, uint64_t max, uint64_t *out, const char *what)
 {
     char show[32];
     lex_skip_blank(lx);
-    bvh_pos at = lex_pos(lx);
+    bvh_pos at = rf__bvh_lex_pos(lx);
     const char *p = lx->p;
     uint64_t v = 0;
     int over = 0;
@@ -338,259 +315,15 @@ static int lex_count(bvh_lex *lx, uint64_t max, uint64_t *out, const char *what)
         p++;
     }
     if (p == lx->p || (p < lx->end && !bvh_is_space(*p)))
-        return lex_fail(lx, RF_EPARSE, at, "expected a whole number for %s, found %s", what,
-                        lex_show(lx, lx->p, show, sizeof show));
+        return rf__bvh_lex_fail(lx, RF_EPARSE, at, "expected a whole number for %s, found %s", what,
+                                rf__bvh_lex_show(lx, lx->p, show, sizeof show));
     if (over)
-        return lex_fail(lx, RF_ERANGE, at, "%s %s is over the limit of %llu", what,
-                        lex_show(lx, lx->p, show, sizeof show), (unsigned long long)max);
+        return rf__bvh_lex_fail(lx, RF_ERANGE, at, "%s %s is over the limit of %llu", what,
+                                rf__bvh_lex_show(lx, lx->p, show, sizeof show),
+                                (unsigned long long)max);
     lx->p = p;
     *out = v;
     return 0;
-}
-
-/* ================================================================== */
-/* Hierarchy                                                           */
-/* ================================================================== */
-
-typedef struct {
-    size_t joint;
-    long line; /* where the joint was opened */
-    int has_offset;
-    int has_channels;
-} bvh_open;
-
-typedef struct {
-    rf_bvh_joint *joints;
-    size_t count, cap;
-    size_t channels;
-    bvh_open stack[RF_BVH_MAX_JOINTS];
-    size_t depth;
-} bvh_build;
-
-const char *rf_bvh_channel_name(rf_bvh_channel c)
-{
-    static const char *const names[6] = {"Xposition", "Yposition", "Zposition",
-                                         "Xrotation", "Yrotation", "Zrotation"};
-    return (unsigned)c < 6 ? names[c] : "?";
-}
-
-static int bvh_channel_from(bvh_tok t, rf_bvh_channel *out)
-{
-    static const char *const lower[6] = {"xposition", "yposition", "zposition",
-                                         "xrotation", "yrotation", "zrotation"};
-    for (int c = 0; c < 6; c++)
-        if (tok_is(t, lower[c])) {
-            *out = (rf_bvh_channel)c;
-            return 1;
-        }
-    return 0;
-}
-
-static int build_name_ok(const bvh_lex *lx, bvh_tok t, const char *kw)
-{
-    if (t.n == 0)
-        return lex_fail(lx, RF_EPARSE, t.at, "%s without a name", kw);
-    if (t.n >= sizeof((rf_bvh_joint *)0)->name)
-        return lex_fail(lx, RF_EPARSE, t.at, "joint name longer than %zu bytes",
-                        sizeof((rf_bvh_joint *)0)->name - 1);
-    for (size_t i = 0; i < t.n; i++) {
-        unsigned char c = (unsigned char)t.s[i];
-        if ((c < 0x20 && c != '\t') || c == 0x7f)
-            return lex_fail(lx, RF_EPARSE, lex_pos_of(lx, t.s + i),
-                            "control character 0x%02x in a joint name", c);
-    }
-    return 0;
-}
-
-/* Opens a ROOT (kind 0), JOINT (1) or End Site (2) and its '{'. */
-static int build_open(bvh_build *b, bvh_lex *lx, bvh_tok kw, int kind)
-{
-    static const char *const kinds[3] = {"ROOT", "JOINT", "End Site"};
-    char show[32];
-    int err;
-    bvh_tok name = {0};
-    if (kind == 0 && b->depth > 0)
-        return lex_fail(lx, RF_EPARSE, kw.at, "ROOT inside joint '%s' (missing '}'?)",
-                        b->joints[b->stack[b->depth - 1].joint].name);
-    if (kind != 0 && b->depth == 0)
-        return lex_fail(lx, RF_EPARSE, kw.at, "%s outside a ROOT block", kinds[kind]);
-    if (b->depth > 0 && b->joints[b->stack[b->depth - 1].joint].is_end_site)
-        return lex_fail(lx, RF_EPARSE, kw.at, "%s inside an End Site", kinds[kind]);
-    if (kind == 2) {
-        bvh_tok site = lex_name(lx);
-        if (site.n != 0 && !tok_is(site, "site"))
-            return lex_fail(lx, RF_EPARSE, site.at, "expected 'End Site', found 'End %.*s'",
-                            (int)(site.n < 24 ? site.n : 24), site.s);
-    } else {
-        name = lex_name(lx);
-        if ((err = build_name_ok(lx, name, kinds[kind])) < 0)
-            return err;
-    }
-    if (b->count >= RF_BVH_MAX_JOINTS)
-        return lex_fail(lx, RF_ERANGE, kw.at, "more than %d joints (End Sites included)",
-                        RF_BVH_MAX_JOINTS);
-    bvh_tok brace = lex_next(lx);
-    if (!(brace.n == 1 && brace.s[0] == '{'))
-        return lex_fail(lx, brace.n ? RF_EPARSE : RF_ETRUNC, brace.at,
-                        "expected '{' after %s%s%.*s (line %ld), found %s", kinds[kind],
-                        name.n ? " " : "", (int)name.n, name.s, kw.at.line,
-                        lex_show(lx, brace.s, show, sizeof show));
-    if (b->count == b->cap) {
-        size_t cap = b->cap ? b->cap * 2 : 64;
-        rf_bvh_joint *nj = realloc(b->joints, cap * sizeof *nj);
-        if (!nj)
-            return lex_fail(lx, RF_ENOMEM, kw.at, "out of memory for %zu joints", cap);
-        b->joints = nj;
-        b->cap = cap;
-    }
-    rf_bvh_joint *j = &b->joints[b->count];
-    memset(j, 0, sizeof *j);
-    j->parent = b->depth ? (int)b->stack[b->depth - 1].joint : -1;
-    j->first_channel = b->channels;
-    if (kind == 2) {
-        const char *pn = b->joints[j->parent].name;
-        size_t keep = strlen(pn);
-        if (keep > sizeof j->name - 5)
-            keep = sizeof j->name - 5;
-        memcpy(j->name, pn, keep);
-        memcpy(j->name + keep, "_End", 5);
-        j->is_end_site = 1;
-    } else {
-        memcpy(j->name, name.s, name.n);
-        j->name[name.n] = '\0';
-    }
-    bvh_open *o = &b->stack[b->depth++];
-    o->joint = b->count++;
-    o->line = kw.at.line;
-    o->has_offset = 0;
-    o->has_channels = 0;
-    return 0;
-}
-
-static int build_offset(bvh_build *b, bvh_lex *lx, bvh_tok kw)
-{
-    double v[3];
-    int err;
-    if (b->depth == 0)
-        return lex_fail(lx, RF_EPARSE, kw.at, "OFFSET outside a joint");
-    bvh_open *o = &b->stack[b->depth - 1];
-    if (o->has_offset)
-        return lex_fail(lx, RF_EPARSE, kw.at, "second OFFSET in joint '%s'",
-                        b->joints[o->joint].name);
-    for (int i = 0; i < 3; i++)
-        if ((err = lex_number(lx, &v[i], "OFFSET")) < 0)
-            return err;
-    b->joints[o->joint].offset = rf_vec3_make((float)v[0], (float)v[1], (float)v[2]);
-    o->has_offset = 1;
-    return 0;
-}
-
-static int build_channels(bvh_build *b, bvh_lex *lx, bvh_tok kw)
-{
-    char show[32];
-    uint64_t n;
-    int err;
-    if (b->depth == 0)
-        return lex_fail(lx, RF_EPARSE, kw.at, "CHANNELS outside a joint");
-    bvh_open *o = &b->stack[b->depth - 1];
-    rf_bvh_joint *j = &b->joints[o->joint];
-    if (j->is_end_site)
-        return lex_fail(lx, RF_EPARSE, kw.at, "CHANNELS in an End Site");
-    if (o->has_channels)
-        return lex_fail(lx, RF_EPARSE, kw.at, "second CHANNELS in joint '%s'", j->name);
-    if ((err = lex_count(lx, 6, &n, "CHANNELS count")) < 0)
-        return err;
-    unsigned seen = 0;
-    for (uint64_t i = 0; i < n; i++) {
-        bvh_lex before = *lx;
-        bvh_tok t = lex_next(lx);
-        rf_bvh_channel c;
-        if (!bvh_channel_from(t, &c)) {
-            /* A short list is reported where it ended (the CHANNELS line),
-             * not at the next line's keyword. */
-            bvh_pos at = t.at.line == before.line ? t.at : lex_pos(&before);
-            return lex_fail(lx, RF_EPARSE, at, "CHANNELS %llu lists %llu channel names, then %s",
-                            (unsigned long long)n, (unsigned long long)i,
-                            lex_show(lx, t.s, show, sizeof show));
-        }
-        if (seen & (1u << c))
-            return lex_fail(lx, RF_EPARSE, t.at, "channel %s repeated in joint '%s'",
-                            rf_bvh_channel_name(c), j->name);
-        seen |= 1u << c;
-        j->channels[i] = c;
-    }
-    j->channel_count = (int)n;
-    j->first_channel = b->channels;
-    b->channels += (size_t)n;
-    o->has_channels = 1;
-    /* A channel name after the list means the count is too small. */
-    bvh_lex after = *lx;
-    bvh_tok t = lex_next(lx);
-    rf_bvh_channel c;
-    if (bvh_channel_from(t, &c))
-        return lex_fail(lx, RF_EPARSE, t.at, "CHANNELS %llu is followed by a further channel %s",
-                        (unsigned long long)n, rf_bvh_channel_name(c));
-    *lx = after;
-    return 0;
-}
-
-static int build_close(bvh_build *b, bvh_lex *lx, bvh_tok kw)
-{
-    if (b->depth == 0)
-        return lex_fail(lx, RF_EPARSE, kw.at, "'}' without a matching '{'");
-    bvh_open *o = &b->stack[b->depth - 1];
-    if (!o->has_offset)
-        return lex_fail(lx, RF_EPARSE, kw.at, "joint '%s' (line %ld) has no OFFSET",
-                        b->joints[o->joint].name, o->line);
-    b->depth--;
-    return 0;
-}
-
-/* HIERARCHY ... up to and including the MOTION keyword. */
-static int parse_hierarchy(bvh_build *b, bvh_lex *lx)
-{
-    char show[32];
-    int err;
-    bvh_tok t = lex_next(lx);
-    if (!tok_is(t, "hierarchy"))
-        return lex_fail(lx, RF_EPARSE, t.at, "expected HIERARCHY, found %s",
-                        lex_show(lx, t.s, show, sizeof show));
-    for (;;) {
-        t = lex_next(lx);
-        if (t.n == 0) {
-            if (b->depth > 0)
-                return lex_fail(lx, RF_ETRUNC, t.at,
-                                "file ends inside joint '%s' (line %ld): missing '}' and MOTION",
-                                b->joints[b->stack[b->depth - 1].joint].name,
-                                b->stack[b->depth - 1].line);
-            return lex_fail(lx, RF_ETRUNC, t.at, "file ends before MOTION");
-        }
-        if (tok_is(t, "root"))
-            err = build_open(b, lx, t, 0);
-        else if (tok_is(t, "joint"))
-            err = build_open(b, lx, t, 1);
-        else if (tok_is(t, "end"))
-            err = build_open(b, lx, t, 2);
-        else if (tok_is(t, "offset"))
-            err = build_offset(b, lx, t);
-        else if (tok_is(t, "channels"))
-            err = build_channels(b, lx, t);
-        else if (t.n == 1 && t.s[0] == '}')
-            err = build_close(b, lx, t);
-        else if (tok_is(t, "motion")) {
-            if (b->depth > 0)
-                return lex_fail(
-                    lx, RF_EPARSE, t.at, "MOTION inside joint '%s' (line %ld): missing '}'",
-                    b->joints[b->stack[b->depth - 1].joint].name, b->stack[b->depth - 1].line);
-            if (b->count == 0)
-                return lex_fail(lx, RF_EPARSE, t.at, "MOTION before any ROOT");
-            return 0;
-        } else
-            err = lex_fail(lx, RF_EPARSE, t.at, "unexpected %s in the hierarchy",
-                           lex_show(lx, t.s, show, sizeof show));
-        if (err < 0)
-            return err;
-    }
 }
 
 /* ================================================================== */
@@ -604,32 +337,33 @@ static int parse_motion_header(bvh_lex *lx, uint64_t *frames, double *frame_time
     char show[32];
     int err;
     lex_skip_space(lx);
-    *frames_at = lex_pos(lx);
+    *frames_at = rf__bvh_lex_pos(lx);
     if (!lex_match(lx, "frames"))
-        return lex_fail(lx, RF_EPARSE, *frames_at, "expected 'Frames:', found %s",
-                        lex_show(lx, lx->p, show, sizeof show));
+        return rf__bvh_lex_fail(lx, RF_EPARSE, *frames_at, "expected 'Frames:', found %s",
+                                rf__bvh_lex_show(lx, lx->p, show, sizeof show));
     lex_skip_blank(lx);
     if (!lex_match(lx, ":"))
-        return lex_fail(lx, RF_EPARSE, lex_pos(lx), "expected ':' after Frames");
-    if ((err = lex_count(lx, UINT32_MAX, frames, "Frames")) < 0)
+        return rf__bvh_lex_fail(lx, RF_EPARSE, rf__bvh_lex_pos(lx), "expected ':' after Frames");
+    if ((err = rf__bvh_lex_count(lx, UINT32_MAX, frames, "Frames")) < 0)
         return err;
     lex_skip_space(lx);
-    bvh_pos at = lex_pos(lx);
+    bvh_pos at = rf__bvh_lex_pos(lx);
     if (!lex_match(lx, "frame"))
-        return lex_fail(lx, RF_EPARSE, at, "expected 'Frame Time:', found %s",
-                        lex_show(lx, lx->p, show, sizeof show));
+        return rf__bvh_lex_fail(lx, RF_EPARSE, at, "expected 'Frame Time:', found %s",
+                                rf__bvh_lex_show(lx, lx->p, show, sizeof show));
     lex_skip_blank(lx);
     if (!lex_match(lx, "time"))
-        return lex_fail(lx, RF_EPARSE, at, "expected 'Frame Time:'");
+        return rf__bvh_lex_fail(lx, RF_EPARSE, at, "expected 'Frame Time:'");
     lex_skip_blank(lx);
     if (!lex_match(lx, ":"))
-        return lex_fail(lx, RF_EPARSE, lex_pos(lx), "expected ':' after Frame Time");
+        return rf__bvh_lex_fail(lx, RF_EPARSE, rf__bvh_lex_pos(lx),
+                                "expected ':' after Frame Time");
     lex_skip_blank(lx);
-    at = lex_pos(lx);
-    if ((err = lex_number(lx, frame_time, "Frame Time")) < 0)
+    at = rf__bvh_lex_pos(lx);
+    if ((err = rf__bvh_lex_number(lx, frame_time, "Frame Time")) < 0)
         return err;
     if (*frame_time < 0)
-        return lex_fail(lx, RF_ERANGE, at, "negative Frame Time %g", *frame_time);
+        return rf__bvh_lex_fail(lx, RF_ERANGE, at, "negative Frame Time %g", *frame_time);
     return 0;
 }
 
@@ -650,45 +384,47 @@ static int parse_rows(bvh_lex *lx, float *motion, size_t room, size_t frames, si
         }
         if (p == end) {
             lx->p = p;
-            return lex_fail(lx, RF_ETRUNC, lex_pos(lx),
-                            "the file ends after %zu of the %zu frames of 'Frames:' (line %ld)", f,
-                            frames, frames_at.line);
+            return rf__bvh_lex_fail(
+                lx, RF_ETRUNC, rf__bvh_lex_pos(lx),
+                "the file ends after %zu of the %zu frames of 'Frames:' (line %ld)", f, frames,
+                frames_at.line);
         }
         for (size_t c = 0; c < channels; c++) {
             while (p < end && bvh_is_blank(*p))
                 p++;
             if (p == end) {
                 lx->p = p;
-                return lex_fail(lx, RF_ETRUNC, lex_pos(lx),
-                                "the file ends inside frame %zu (%zu of %zu values)", f + 1, c,
-                                channels);
+                return rf__bvh_lex_fail(lx, RF_ETRUNC, rf__bvh_lex_pos(lx),
+                                        "the file ends inside frame %zu (%zu of %zu values)", f + 1,
+                                        c, channels);
             }
             if (*p == '\n') {
                 lx->p = p;
-                return lex_fail(lx, RF_EPARSE, lex_pos(lx),
-                                "frame %zu has %zu values, the hierarchy has %zu channels", f + 1,
-                                c, channels);
+                return rf__bvh_lex_fail(lx, RF_EPARSE, rf__bvh_lex_pos(lx),
+                                        "frame %zu has %zu values, the hierarchy has %zu channels",
+                                        f + 1, c, channels);
             }
             const char *s = p;
             double v;
             if (!bvh_scan_number(&p, end, &v) || (p < end && !bvh_is_space(*p))) {
                 lx->p = s;
-                return lex_fail(lx, RF_EPARSE, lex_pos(lx),
-                                "frame %zu, channel %zu: expected a number, found %s", f + 1, c + 1,
-                                lex_show(lx, s, show, sizeof show));
+                return rf__bvh_lex_fail(lx, RF_EPARSE, rf__bvh_lex_pos(lx),
+                                        "frame %zu, channel %zu: expected a number, found %s",
+                                        f + 1, c + 1, rf__bvh_lex_show(lx, s, show, sizeof show));
             }
             if (!(fabs(v) <= RF_BVH_MAX_MAGNITUDE)) {
                 lx->p = s;
-                return lex_fail(lx, RF_ERANGE, lex_pos(lx),
-                                "frame %zu, channel %zu: %s is out of range (magnitude over %g)",
-                                f + 1, c + 1, lex_show(lx, s, show, sizeof show),
-                                RF_BVH_MAX_MAGNITUDE);
+                return rf__bvh_lex_fail(
+                    lx, RF_ERANGE, rf__bvh_lex_pos(lx),
+                    "frame %zu, channel %zu: %s is out of range (magnitude over %g)", f + 1, c + 1,
+                    rf__bvh_lex_show(lx, s, show, sizeof show), RF_BVH_MAX_MAGNITUDE);
             }
             /* n values take at least 2n - 1 bytes, so the block sized by the
              * bytes left never fills up; checked all the same. */
             if ((size_t)(o - motion) == room) {
                 lx->p = s;
-                return lex_fail(lx, RF_ETRUNC, lex_pos(lx), "more values than the file can hold");
+                return rf__bvh_lex_fail(lx, RF_ETRUNC, rf__bvh_lex_pos(lx),
+                                        "more values than the file can hold");
             }
             *o++ = (float)v;
         }
@@ -696,17 +432,19 @@ static int parse_rows(bvh_lex *lx, float *motion, size_t room, size_t frames, si
             p++;
         if (p < end && *p != '\n') {
             lx->p = p;
-            return lex_fail(lx, RF_EPARSE, lex_pos(lx),
-                            "frame %zu has more than the %zu values of the hierarchy's channels",
-                            f + 1, channels);
+            return rf__bvh_lex_fail(
+                lx, RF_EPARSE, rf__bvh_lex_pos(lx),
+                "frame %zu has more than the %zu values of the hierarchy's channels", f + 1,
+                channels);
         }
     }
     lx->p = p;
     lex_skip_space(lx);
     if (lx->p < end)
-        return lex_fail(lx, RF_EPARSE, lex_pos(lx),
-                        "more rows than the %zu frames of 'Frames:' (line %ld), found %s", frames,
-                        frames_at.line, lex_show(lx, lx->p, show, sizeof show));
+        return rf__bvh_lex_fail(lx, RF_EPARSE, rf__bvh_lex_pos(lx),
+                                "more rows than the %zu frames of 'Frames:' (line %ld), found %s",
+                                frames, frames_at.line,
+                                rf__bvh_lex_show(lx, lx->p, show, sizeof show));
     return 0;
 }
 
@@ -753,7 +491,7 @@ int rf_bvh_parse(rf_bvh *out, const char *text, size_t len, const char *name)
     lx.name = name;
     if (len >= 3 && memcmp(text, "\xEF\xBB\xBF", 3) == 0)
         lx.p = lx.line_start = text + 3;
-    if ((err = parse_hierarchy(b, &lx)) < 0)
+    if ((err = rf__bvh_parse_hierarchy(b, &lx)) < 0)
         goto done;
     if ((err = parse_motion_header(&lx, &frames, &frame_time, &frames_at)) < 0)
         goto done;
@@ -765,9 +503,9 @@ int rf_bvh_parse(rf_bvh *out, const char *text, size_t len, const char *name)
     size_t room = 0;
     if (b->channels > 0) {
         if (frames > RF_BVH_MAX_VALUES / b->channels) {
-            err = lex_fail(&lx, RF_ERANGE, frames_at,
-                           "Frames: %llu x %zu channels is over the limit of %u values",
-                           (unsigned long long)frames, b->channels, RF_BVH_MAX_VALUES);
+            err = rf__bvh_lex_fail(&lx, RF_ERANGE, frames_at,
+                                   "Frames: %llu x %zu channels is over the limit of %u values",
+                                   (unsigned long long)frames, b->channels, RF_BVH_MAX_VALUES);
             goto done;
         }
         size_t values = (size_t)frames * b->channels;
@@ -795,113 +533,6 @@ done:
     free(b->joints);
     free(b);
     return err;
-}
-
-/* Reads an open file to its end into a new buffer, sized from the file's
- * length when it has one (one allocation, no copies). */
-static int bvh_slurp(FILE *fp, const char *path, char **out, size_t *out_len)
-{
-    size_t cap = 1 << 16, len = 0, n;
-    long here = ftell(fp);
-    if (here >= 0 && fseek(fp, 0, SEEK_END) == 0) {
-        long size = ftell(fp);
-        if (size > here && (unsigned long)(size - here) < SIZE_MAX / 2)
-            cap = (size_t)(size - here) + 1;
-        if (fseek(fp, here, SEEK_SET) != 0)
-            return rf_error_set(RF_EIO, path, 0, 0, "cannot seek");
-    }
-    char *buf = malloc(cap);
-    if (!buf)
-        return rf_error_set(RF_ENOMEM, path, 0, 0, "out of memory");
-    while ((n = fread(buf + len, 1, cap - len, fp)) > 0) {
-        len += n;
-        if (len == cap) {
-            char *nb = cap < SIZE_MAX / 2 ? realloc(buf, cap * 2) : NULL;
-            if (!nb) {
-                free(buf);
-                return rf_error_set(RF_ENOMEM, path, 0, 0, "out of memory reading %zu bytes", len);
-            }
-            buf = nb;
-            cap *= 2;
-        }
-    }
-    if (ferror(fp)) {
-        free(buf);
-        return rf_error_set(RF_EIO, path, 0, 0, "read error");
-    }
-    *out = buf;
-    *out_len = len;
-    return 0;
-}
-
-/* The text of a file: mapped, or read into memory. */
-typedef struct {
-    const char *text;
-    size_t len;
-    void *map;  /* the mapping, NULL when read */
-    char *heap; /* the read buffer, NULL when mapped */
-} bvh_source;
-
-/*
- * A regular file at its start is mapped read-only: no copy, and the kernel
- * maps page-cache pages in batches on first touch instead of faulting in a
- * read buffer page by page (half the whole-process read time of a 2 MB file
- * on a VM). Anything else (pipes, empty files, a failed mmap) is read.
- * Another process truncating the file while it is parsed would raise
- * SIGBUS; BVH files are not written in place.
- */
-static int bvh_load(bvh_source *src, FILE *fp, const char *path)
-{
-    struct stat st;
-    int fd = fileno(fp);
-    memset(src, 0, sizeof *src);
-    if (fd >= 0 && fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0 &&
-        (uintmax_t)st.st_size < SIZE_MAX / 2 && ftell(fp) == 0) {
-        int flags = MAP_PRIVATE;
-#if defined(MAP_POPULATE)
-        flags |= MAP_POPULATE;
-#endif
-        void *m = mmap(NULL, (size_t)st.st_size, PROT_READ, flags, fd, 0);
-        if (m != MAP_FAILED) {
-            src->map = m;
-            src->text = m;
-            src->len = (size_t)st.st_size;
-            return 0;
-        }
-    }
-    int err = bvh_slurp(fp, path, &src->heap, &src->len);
-    src->text = src->heap;
-    return err;
-}
-
-static void bvh_unload(bvh_source *src)
-{
-    if (src->map)
-        munmap(src->map, src->len);
-    free(src->heap);
-    memset(src, 0, sizeof *src);
-}
-
-int rf_bvh_parse_stream(rf_bvh *out, FILE *fp, const char *path, size_t *bytes)
-{
-    bvh_source src;
-    int err = bvh_load(&src, fp, path);
-    fclose(fp);
-    if (err < 0)
-        return err;
-    if (bytes)
-        *bytes = src.len;
-    err = rf_bvh_parse(out, src.text, src.len, path);
-    bvh_unload(&src);
-    return err;
-}
-
-int rf_bvh_read_file(rf_bvh *out, const char *path)
-{
-    FILE *fp = fopen(path, "rb");
-    if (!fp)
-        return rf_error_set(RF_EIO, path, 0, 0, "cannot open");
-    return rf_bvh_parse_stream(out, fp, path, NULL);
 }
 
 void rf_bvh_dispose(rf_bvh *bvh)

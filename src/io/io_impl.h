@@ -49,7 +49,7 @@ int rf_ntu_reader_open(rf_reader *r, FILE *fp, const char *path);
 int rf_kcsv_reader_open(rf_reader *r, FILE *fp, const char *path);
 int rf_bvh_reader_open(rf_reader *r, FILE *fp, const char *path);
 int rf_llf_reader_open(rf_reader *r, FILE *fp, const char *path);
-/* bvh.c for bvh_take.c: parses the whole of fp (mapped or read; closed
+/* bvh_file.c for bvh_take.c: parses the whole of fp (mapped or read; closed
  * here); *bytes (may be NULL) gets the file's size. */
 int rf_bvh_parse_stream(rf_bvh *out, FILE *fp, const char *path, size_t *bytes);
 

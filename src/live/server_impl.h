@@ -167,9 +167,19 @@ msg_t *rf__server_encode(rf_server *s, const rf_message *msg, const rf_frame *fr
 void rf__server_broadcast(rf_server *s, msg_t *m);
 void rf__server_msg_release(msg_t *m);
 
-/* One turn of the loop (server.c): poll for at most max_wait_ms (-1: as
+/* One turn of the loop (server_loop.c): poll for at most max_wait_ms (-1: as
  * long as the source allows), then every phase. <0 when poll failed. */
 int rf__server_turn(rf_server *s, int max_wait_ms);
+/* server_loop.c: the end-of-run summary lines to opt.log. */
+void rf__server_summary(rf_server *s);
+
+/* server_source.c: opens the source (a failure is logged and a retry
+ * scheduled; <0), closes it; 1 while the source waits for --wait-clients;
+ * the source tick: the frames due recorded, filtered and sent. */
+int rf__server_open_source(rf_server *s, int64_t now);
+void rf__server_close_source(rf_server *s);
+int rf__server_source_held(const rf_server *s);
+void rf__server_pump_source(rf_server *s);
 
 /* server_client.c: a message of at least cap bytes from the pool (refs 1),
  * or NULL; the pool freed. */
