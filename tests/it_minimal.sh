@@ -7,7 +7,8 @@
 # PocketSphinx, espeak-ng, ALSA, liblo, assimp, EGL or OpenGL: only
 # protobuf-c, cJSON, expat and zlib (and libc, libm). Then the live stage
 # without voice (RF_WITH_VOICE=OFF RF_WITH_VIEW=OFF, a second tree): the
-# command links, serve streams to tap, and --voice is refused with the reason.
+# command links, serve streams to tap, and --voice is refused with the reason
+# before anything is written (socket, token file, --frames-out).
 set -euo pipefail
 src=${RF_SRC:?}
 tmp=${RF_TMP:-/tmp}/it_minimal
@@ -76,12 +77,22 @@ if cmake --build "$lb" -j"${RF_JOBS:-2}" --target reflecta_cli >"$tmp/live-build
     libs=$(ldd "$lr" | awk '{print $1}' | tr '\n' ' ')
     heavy=$(echo "$libs" | tr ' ' '\n' | grep -E 'pocketsphinx|sphinxbase|espeak|assimp|EGL|GL\.|OpenGL' || true)
     [ -z "$heavy" ] && ok "it links none of the voice stage's or the viewer's libraries" || bad "it links $(echo $heavy)"
-    if "$lr" serve --source synthetic --voice --duration 1 --listen "unix:$tmp/v.sock" >"$tmp/voice.log" 2>&1; then
+    # Refused before anything is written: no token file in the runtime dir
+    # (one is written, then removed, when the refusal comes late), no
+    # --frames-out file, no socket.
+    rm -rf "$tmp/xdg" "$tmp/v.y4m" "$tmp/v.sock"
+    mkdir -m 700 "$tmp/xdg"
+    if XDG_RUNTIME_DIR=$tmp/xdg "$lr" serve --source synthetic --voice --duration 1 --listen "unix:$tmp/v.sock" \
+        --frames-out "$tmp/v.y4m" --no-keys </dev/null >"$tmp/voice.log" 2>&1; then
         bad "serve --voice ran without a voice stage"
-    elif grep -q 'no voice stage' "$tmp/voice.log"; then
-        ok "serve --voice is refused: $(grep -o 'this build has no voice stage[^:]*' "$tmp/voice.log" | head -1)"
-    else
+    elif ! grep -q 'no voice stage' "$tmp/voice.log"; then
         bad "serve --voice: $(tail -2 "$tmp/voice.log")"
+    elif grep -q 'control token\|listening' "$tmp/voice.log" || [ -e "$tmp/v.y4m" ] || [ -e "$tmp/v.sock" ] ||
+        [ -n "$(ls -A "$tmp/xdg")" ]; then
+        bad "serve --voice wrote before it refused: $(grep -c 'control token' "$tmp/voice.log") token lines," \
+            "$(cd "$tmp" && ls -d v.y4m v.sock xdg/* 2>/dev/null | tr '\n' ' ')"
+    else
+        ok "serve --voice is refused before it writes anything: $(grep -o 'this build has no voice stage[^:]*' "$tmp/voice.log" | head -1)"
     fi
     sock=$tmp/live.sock
     rm -f "$sock"

@@ -168,6 +168,10 @@ int rf_server_create(rf_server **out, const char *source_spec, const rf_server_o
     s->wake[0] = s->wake[1] = -1;
     s->rec_dirfd = -1;
     s->image_max_pixels = IMAGE_MAX_PIXELS;
+    /* Options this build cannot serve are refused before anything is
+     * bound or written (the listener's socket, the token file, --frames-out). */
+    if (s->opt.voice && (err = rf__server_voice_check(&s->opt)) < 0)
+        goto fail;
     /* A take is never overwritten unless asked (and O_EXCL makes sure). */
     struct stat rst;
     if (s->opt.record_path && !s->opt.overwrite && lstat(s->opt.record_path, &rst) == 0) {

@@ -6,13 +6,18 @@
 #include "reflecta/sys/error.h"
 #include "server_voice.h"
 
-int rf__server_voice_create(server_voice **out, const rf_server_options *opt)
+int rf__server_voice_check(const rf_server_options *opt)
 {
-    (void)out;
     (void)opt;
     return rf_error_set(RF_EINVAL, "serve", 0, 0,
                         "this build has no voice stage (configured with RF_WITH_VOICE=OFF): "
                         "--voice, --voice-file and --speak are not available");
+}
+
+int rf__server_voice_create(server_voice **out, const rf_server_options *opt)
+{
+    (void)out;
+    return rf__server_voice_check(opt);
 }
 
 int rf__server_voice_start(server_voice *v)

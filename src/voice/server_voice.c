@@ -297,6 +297,12 @@ static int sv_pipe(int fds[2], int nonblock_read, int nonblock_write)
     return 0;
 }
 
+int rf__server_voice_check(const rf_server_options *opt)
+{
+    (void)opt;
+    return 0;
+}
+
 int rf__server_voice_create(server_voice **out, const rf_server_options *opt)
 {
     int err = 0;

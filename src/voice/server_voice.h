@@ -57,6 +57,11 @@ typedef struct {
  * success *out owns the threads and pipes (rf__server_voice_free).
  */
 int rf__server_voice_create(server_voice **out, const rf_server_options *opt);
+/* Whether this build can serve opt's voice options at all, checked before
+ * the server creates, binds or writes anything: RF_EINVAL with the reason
+ * in a build without the voice stage, else 0 (what the files and devices
+ * hold is rf__server_voice_create's to check). */
+int rf__server_voice_check(const rf_server_options *opt);
 
 /* Starts playing the voice files (once; nothing for the microphone).
  * Called by the loop when the stream starts. 0 or RF_ENOMEM. */
