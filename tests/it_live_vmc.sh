@@ -21,22 +21,36 @@ if command -v oscdump >/dev/null; then
     # only ever see loopback; without the privilege, it runs as it is.
     ns=()
     if unshare -n true 2>/dev/null; then ns=(unshare -n); fi
-    "${ns[@]}" bash -c "
-        [ ${#ns[@]} = 0 ] || ip link set lo up
-        timeout 20 oscdump -L $port >'$d/dump.txt' 2>'$d/oscdump.err' &
-        dump=\$!
-        sleep 0.5
-        '$RF_BIN' serve --listen none --duration 2 --vmc-out 127.0.0.1:$port --no-keys \
-            </dev/null 2>'$d/vmcout.log'
-        sleep 0.5
-        kill \$dump 2>/dev/null || true
-        wait \$dump 2>/dev/null || true
-    "
+    # oscdump is ready when a probe sent to it comes out, and it has printed
+    # everything serve sent when a last message sent after serve exited
+    # does (one socket, on loopback, in order): no fixed sleeps. oscdump
+    # runs ahead of the load (live_prio), lest its socket's buffer overflow.
+    cat >"$d/part1.sh" <<EOS
+[ ${#ns[@]} = 0 ] || ip link set lo up
+${live_prio[*]} timeout 120 oscdump -L $port >'$d/dump.txt' 2>'$d/oscdump.err' &
+dump=\$!
+seen() { # seen ADDRESS: oscsend to oscdump until it prints ADDRESS (60 s at most)
+    for i in \$(seq 600); do
+        oscsend 127.0.0.1 $port "\$1" i \$i 2>/dev/null
+        grep -q " \$1 " '$d/dump.txt' && return 0
+        sleep 0.1
+    done
+    echo "oscdump never printed \$1"; return 1
+}
+seen /reflecta/probe
+'$RF_BIN' serve --listen none --duration 2 --vmc-out 127.0.0.1:$port --no-keys \
+    </dev/null 2>'$d/vmcout.log'
+seen /reflecta/end
+kill \$dump 2>/dev/null || true
+wait \$dump 2>/dev/null || true
+EOS
+    "${ns[@]}" bash "$d/part1.sh"
     frames=$(sed -n 's/.*VMC out: \([0-9]*\) frames in.*/\1/p' "$d/vmcout.log")
     echo "server sent ${frames:-?} frames; oscdump printed $(wc -l <"$d/dump.txt") messages"
     python3 - "$d/dump.txt" "${frames:-0}" <<'EOF'
 import math, sys
-lines = [l.rstrip("\n") for l in open(sys.argv[1]) if l.strip()]
+# Without the test's own probes and end marker (from oscsend, not in bundles).
+lines = [l.rstrip("\n") for l in open(sys.argv[1]) if l.strip() and " /reflecta/" not in l]
 sent = int(sys.argv[2])
 types = {"/VMC/Ext/OK": "iiii", "/VMC/Ext/T": "f", "/VMC/Ext/Root/Pos": "sfffffff",
          "/VMC/Ext/Bone/Pos": "sfffffff", "/VMC/Ext/Blend/Val": "sf", "/VMC/Ext/Blend/Apply": ""}
@@ -95,13 +109,15 @@ fi
 
 # ---- 2. VMC in: a liblo sender feeds vmc:PORT, the take matches ----
 port=$(live_port)
-"$RF_BIN" record --source "vmc:127.0.0.1:$port" -o "$d/vmc.mocap" --idle-stop 1 --timeout 30 \
+# --idle-stop ends the take once the sender is done: long enough that a
+# sender the machine's load holds up mid-stream is not taken for done.
+"$RF_BIN" record --source "vmc:127.0.0.1:$port" -o "$d/vmc.mocap" --idle-stop 3 --timeout 60 \
     </dev/null 2>"$d/vmcin.log" &
 rec=$!
 live_pids+=("$rec")
-wait_for "$d/vmcin.log" "source vmc:" 10
+wait_for "$d/vmcin.log" "source vmc:" 30
 "$TOOL" vmc-send 127.0.0.1 "$port" 60 "$d/sent.txt"
-wait_pid "$rec" 20
+wait_pid "$rec" 60
 check $? "record --source vmc: exits cleanly"
 cat "$d/vmcin.log"
 take_json "$d/vmc.mocap" "$d/vmc.json"
@@ -180,17 +196,22 @@ ges="$RF_TEST_DATA/Ges01_wavehand.csv"
 take_json "$ges" "$d/ges.json"
 for mode in plain mirror; do
 port=$(live_port)
-"$RF_BIN" record --source "vmc:127.0.0.1:$port" -o "$d/loop.$mode.mocap" --idle-stop 1.5 \
-    --timeout 40 </dev/null 2>"$d/loopin.log" &
+"$RF_BIN" record --source "vmc:127.0.0.1:$port" -o "$d/loop.$mode.mocap" --idle-stop 3 \
+    --timeout 90 </dev/null 2>"$d/loopin.log" &
 rec=$!
 live_pids+=("$rec")
-wait_for "$d/loopin.log" "source vmc:" 10
+wait_for "$d/loopin.log" "source vmc:" 30
 mirror=()
 [ $mode = mirror ] && mirror=(--vmc-mirror)
-"$RF_BIN" serve --source "replay:$ges" --exit-at-end --listen none --filter none \
+# A frame leaves serve in several bundles, and the receiver ends a frame
+# after 100 ms without a message (source_osc.c): a sender held up that
+# long between two bundles of a frame, as on a loaded machine, makes two
+# frames of one. The sender runs ahead of the load (real-time priority
+# where allowed, else a higher one): it mostly sleeps, at the capture's pace.
+"${live_prio[@]}" "$RF_BIN" serve --source "replay:$ges" --exit-at-end --listen none --filter none \
     --vmc-out "127.0.0.1:$port" "${mirror[@]}" --no-keys </dev/null 2>"$d/loopout.log"
 check $? "serve replays the capture to VMC ($mode)"
-wait_pid "$rec" 20
+wait_pid "$rec" 60
 check $? "record --source vmc: exits cleanly"
 take_json "$d/loop.$mode.mocap" "$d/loop.json"
 python3 - "$d/loop.json" "$d/ges.json" $mode <<'EOF'

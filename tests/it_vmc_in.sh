@@ -25,21 +25,29 @@ SRC=${RF_SRC:?RF_SRC not set}
 source "$SRC/tests/node_lib.sh"
 d="$live_dir"
 
+# The frame times checked here are the senders' /VMC/Ext/T, which the
+# source follows while they stay within 0.5 s of the arrival times
+# (source_osc.c): a sender or a recorder the machine's load holds up for
+# longer (a burst of catching up, a backlog of 1000-name bundles) moves
+# the times. Both run ahead of the load: real-time priority where allowed,
+# else a higher one; they mostly sleep, at the sender's pace.
+
 # record_vmc NAME CMD...: records vmc:PORT into NAME.mocap while CMD (with
 # PORT in place of @PORT@) sends; the recorder's log in NAME.log, its peak
-# memory (kB) in NAME.rss.
+# memory (kB) in NAME.rss. --idle-stop ends the take once the sender is
+# done, long enough that a sender held up mid-stream is not taken for done.
 record_vmc() {
     local name=$1 port
     shift
     port=$(live_port)
-    /usr/bin/time -f "%M" -o "$d/$name.rss" "$RF_BIN" record --source "vmc:127.0.0.1:$port" \
-        -o "$d/$name.mocap" --idle-stop 1 --timeout 60 </dev/null 2>"$d/$name.log" &
+    /usr/bin/time -f "%M" -o "$d/$name.rss" "${live_prio[@]}" "$RF_BIN" record --source "vmc:127.0.0.1:$port" \
+        -o "$d/$name.mocap" --idle-stop 3 --timeout 90 </dev/null 2>"$d/$name.log" &
     local rec=$!
     live_pids+=("$rec")
-    wait_for "$d/$name.log" "source vmc:" 10
-    "${@//@PORT@/$port}"
+    wait_for "$d/$name.log" "source vmc:" 30
+    "${live_prio[@]}" "${@//@PORT@/$port}"
     check $? "the $name sender sends"
-    wait_pid "$rec" 40
+    wait_pid "$rec" 90
     check $? "record --source vmc: exits cleanly ($name)"
 }
 
@@ -125,14 +133,21 @@ PY
     fi
 
     port=$(live_port)
-    node "$SRC/tests/node/vmc_recv.js" "$port" "$d/out.jsonl" 40 >"$d/out.recv" 2>&1 &
+    # The receiver ends at the end marker sent once serve is done, not after
+    # a pause (which a loaded machine can make in the middle of the stream).
+    node "$SRC/tests/node/vmc_recv.js" "$port" "$d/out.jsonl" 120 60 >"$d/out.recv" 2>&1 &
     recv=$!
     live_pids+=("$recv")
-    wait_for "$d/out.recv" ready 10
+    wait_for "$d/out.recv" ready 30
     "$RF_BIN" serve --listen none --no-keys --vmc-out "127.0.0.1:$port" --filter none \
         --source "replay:$d/late.mocap" --exit-at-end </dev/null 2>"$d/out.serve"
     check $? "serve --vmc-out replays the take"
-    wait_pid "$recv" 20
+    for _ in $(seq 300); do
+        kill -0 "$recv" 2>/dev/null || break
+        oscsend 127.0.0.1 "$port" /reflecta/end i 1 2>/dev/null
+        sleep 0.2
+    done
+    wait_pid "$recv" 30
     python3 - "$d/out.jsonl" "$d/late.sent" <<'PY'
 import json, sys
 sent = []

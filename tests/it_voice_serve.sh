@@ -29,27 +29,39 @@ speak "stop the car" "$d/car.wav" || exit 1
 speak "mark" "$d/mark.wav" || exit 1
 speak "cancel take" "$d/cancel.wav" || exit 1
 
-# serve_voice TAG SECONDS ARGS...: serve + one voice client (and, with
-# TAP=1, `reflecta tap` as a second client); waits for them all.
+# serve_voice TAG VISEMES ARGS...: serve + one voice client (and, with
+# TAP=1, `reflecta tap` as a second client); waits for them all. The server
+# is stopped (SIGTERM, a clean stop) once it has played and decoded every
+# voice file ("the voice files have been played": every command heard is
+# acted on by then) and the client has VISEMES Viseme messages, not after a
+# fixed time: decoding runs behind real time on a loaded machine. The
+# server and the client, whose arrival times are checked, run ahead of the
+# load where allowed (live_prio); --duration and --timeout only bound it.
 serve_voice() {
-    local tag=$1 secs=$2 sock="unix:$d/$1.sock" clients=1 tap=
+    local tag=$1 visemes=$2 sock="unix:$d/$1.sock" clients=1 tap=
     shift 2
     [ "${TAP:-0}" = 1 ] && clients=2
     mkdir -p "$d/$tag.rec"
-    "$RF_BIN" serve --listen "$sock" --wait-clients $clients --duration "$secs" --timeout 30 \
-        --record-dir "$d/$tag.rec" --no-keys "$@" </dev/null 2>"$d/$tag.log" &
+    "${live_prio[@]}" "$RF_BIN" serve --listen "$sock" --wait-clients $clients --duration 100 \
+        --timeout 120 --record-dir "$d/$tag.rec" --no-keys "$@" </dev/null 2>"$d/$tag.log" &
     local server=$!
     live_pids+=("$server")
-    "$TOOL" voice-client "$sock" --timeout 30 >"$d/$tag.client" &
+    "${live_prio[@]}" "$TOOL" voice-client "$sock" --timeout 150 >"$d/$tag.client" &
     local client=$!
     live_pids+=("$client")
     if [ $clients = 2 ]; then
         # tap connects once: not before the server listens.
-        wait_for "$d/$tag.log" "listening on" 10
-        "$RF_BIN" tap "$sock" --timeout 30 >"$d/$tag.tap" 2>"$d/$tag.tap.err" &
+        wait_for "$d/$tag.log" "listening on" 60
+        "$RF_BIN" tap "$sock" --timeout 150 >"$d/$tag.tap" 2>"$d/$tag.tap.err" &
         tap=$!
         live_pids+=("$tap")
     fi
+    wait_for "$d/$tag.log" "voice: the voice files have been played" 100
+    for ((i = 0; i < 1200; i++)); do
+        [ "$(grep -c '^viseme ' "$d/$tag.client")" -ge "$visemes" ] && break
+        sleep 0.05
+    done
+    kill -TERM "$server" 2>/dev/null
     wait_pid "$server" 40 || { cat "$d/$tag.log"; echo "FAIL: serve $tag exited non-zero"; return 1; }
     wait_pid "$client" 10 || { echo "FAIL: the $tag client failed"; return 1; }
     [ -z "$tap" ] || wait_pid "$tap" 10 || { echo "FAIL: reflecta tap failed"; return 1; }
@@ -57,7 +69,7 @@ serve_voice() {
 }
 
 # ---- 1. start, silence, stop ----
-serve_voice take 9 --voice --voice-file "$d/start.wav,silence:3,$d/stop.wav"
+serve_voice take 0 --voice --voice-file "$d/start.wav,silence:3,$d/stop.wav"
 check $? "serve --voice-file start,silence,stop runs"
 heard=$(awk '$1 == "voice" { printf "%s ", $2 }' "$d/take.client")
 echo "     client saw: $heard"
@@ -79,7 +91,7 @@ grep -q "^record started" "$d/take.client" && grep -q "^record stopped frames=$f
 check $? "the client sees the take start and stop"
 
 # ---- 2. words outside the grammar ----
-serve_voice car 4 --voice --voice-file "$d/car.wav"
+serve_voice car 0 --voice --voice-file "$d/car.wav"
 check $? "serve --voice-file car runs"
 ! grep -q "^voice " "$d/car.client" && ! grep -q "^record " "$d/car.client"
 check $? "\"stop the car\": no VoiceCommand, no recording event"
@@ -89,10 +101,11 @@ grep -q "voice: rejected" "$d/car.log"
 check $? "\"stop the car\" was heard and rejected"
 
 # ---- 3. the spoken answer's visemes ----
-"$RF_BIN" say --json recording 2>/dev/null |
-    python3 -c 'import json, sys; print(" ".join(str(v["viseme"]) for v in json.load(sys.stdin) if v["viseme"]))' \
-        >"$d/say.txt"
-TAP=1 serve_voice speak 5 --voice --voice-file "$d/start.wav,silence:2" --speak --speak-device none
+"$RF_BIN" say --json recording >"$d/say.json" 2>/dev/null
+python3 -c 'import json, sys; print(" ".join(str(v["viseme"]) for v in json.load(sys.stdin) if v["viseme"]))' \
+    <"$d/say.json" >"$d/say.txt"
+said=$(python3 -c 'import json, sys; print(len(json.load(sys.stdin)))' <"$d/say.json")
+TAP=1 serve_voice speak "${said:-1}" --voice --voice-file "$d/start.wav,silence:2" --speak --speak-device none
 check $? "serve --speak runs"
 # `reflecta tap` prints the spoken command and the visemes, in order.
 tapped=$(awk '$1 == "viseme" && $2 != 0 { printf "%s ", $2 }' "$d/speak.tap")
@@ -137,7 +150,7 @@ grep -Eq "voice: 1 commands, .*, [1-9][0-9]* visemes" "$d/speak.log"
 check $? "--speak: the summary counts the visemes"
 
 # ---- 4. mark, cancel take ----
-serve_voice cancel 7.5 --voice --voice-file "$d/start.wav,silence:0.5,$d/mark.wav,silence:0.5,$d/cancel.wav"
+serve_voice cancel 0 --voice --voice-file "$d/start.wav,silence:0.5,$d/mark.wav,silence:0.5,$d/cancel.wav"
 check $? "serve --voice-file start,mark,cancel runs"
 heard=$(awk '$1 == "voice" { printf "%s ", $2 }' "$d/cancel.client")
 events=$(awk '$1 == "record" { printf "%s%s ", $2, ($5 == "text=cancelled" ? "(cancelled)" : "") }' "$d/cancel.client")

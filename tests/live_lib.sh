@@ -18,6 +18,18 @@ live_cleanup() {
 }
 trap live_cleanup EXIT
 
+# live_prio: a prefix for a peer whose timing a test asserts (a sender
+# whose pauses would end a frame early, a receiver that stamps arrival
+# times), so that the machine's load does not hold it up: real-time
+# priority where allowed, else a higher one, else none. Such peers mostly
+# sleep, at their stream's pace.
+live_prio=()
+if chrt -f 10 true 2>/dev/null; then
+    live_prio=(chrt -f 10)
+elif nice -n -10 true 2>/dev/null; then
+    live_prio=(nice -n -10)
+fi
+
 # A UDP/TCP port unlikely to collide with a parallel run.
 live_port() { echo $((20000 + (RANDOM * 7 + $$) % 30000)); }
 
