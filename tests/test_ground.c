@@ -571,7 +571,8 @@ static void test_round_trip(void)
  * during the contacts the whole-take detector finds (what bench/solve
  * scores the exports by): the toes held (skate), none in the floor. The
  * lock before this session had no floor for its first 3 s and let go on
- * the detector's breaks in a stance: 4.6 cm/s on Ges06. *out: the skate. */
+ * the detector's breaks in a stance: 4.6 cm/s on Ges06. The knees: no
+ * further than 4 cm from where the solve puts them. *out: the skate. */
 static void live_figures(const char *path, const char *name, int lock, double *out)
 {
     rf_take take, ref;
@@ -585,7 +586,7 @@ static void live_figures(const char *path, const char *name, int lock, double *o
     rf_ground_plane_to_export(floor, plane, 0);
     REQUIRE(rf_solve_live_create(&ls, &take.meta, "mecanim", NULL) == 0);
     REQUIRE(rf_footlock_live_create(&fl, 0) == 0);
-    double travel = 0, time_s = 0, pen = 0;
+    double travel = 0, time_s = 0, pen = 0, knee = 0;
     rf_vec3 prev[2] = {{0, 0, 0}, {0, 0, 0}};
     uint8_t prev_on = 0;
     int64_t prev_t = 0;
@@ -595,14 +596,18 @@ static void live_figures(const char *path, const char *name, int lock, double *o
         if (rf_solve_live_update(ls, &take.frames[f], id, &pose) != 1)
             continue;
         const rf_rig *rig = rf_solve_live_rig(ls);
+        rf_vec3 wp[RF_MAX_JOINTS], free_wp[RF_MAX_JOINTS];
+        rf_rig_fk(rig, &pose, free_wp, NULL);
         if (lock)
             REQUIRE(rf_footlock_live_apply(fl, rig, &take.frames[f], &take.meta, id, &pose) >= 0);
         uint8_t on = ref.frames[f].body_count ? ref.frames[f].bodies[0].contact : 0;
-        rf_vec3 wp[RF_MAX_JOINTS];
         rf_rig_fk(rig, &pose, wp, NULL);
         for (int k = 0; k < 2; k++) {
             uint8_t bit = k ? RF_CONTACT_RIGHT : RF_CONTACT_LEFT;
             rf_vec3 toe = wp[joint_bone(rig, k ? RF_KJ_FOOT_RIGHT : RF_KJ_FOOT_LEFT)];
+            int kb = joint_bone(rig, k ? RF_KJ_KNEE_RIGHT : RF_KJ_KNEE_LEFT);
+            if (on & bit)
+                knee = fmax(knee, rf_vec3_distance(wp[kb], free_wp[kb]));
             if ((on & bit) && (prev_on & bit)) {
                 travel += rf_vec3_distance(horizontal(floor, toe), horizontal(floor, prev[k]));
                 time_s += (double)(take.frames[f].t_us - prev_t) * 1e-6;
@@ -615,12 +620,16 @@ static void live_figures(const char *path, const char *name, int lock, double *o
         prev_t = take.frames[f].t_us;
     }
     double skate = time_s > 0 ? 100 * travel / time_s : 0;
-    printf("  live %-21s %s: toe skate %.2f cm/s over %.1f foot-seconds, penetration %.1f mm\n",
-           name, lock ? "locked" : "free  ", skate, time_s, pen);
+    printf("  live %-21s %s: toe skate %.2f cm/s over %.1f foot-seconds, penetration %.1f mm, "
+           "knee moved by the lock up to %.1f cm\n",
+           name, lock ? "locked" : "free  ", skate, time_s, pen, 100 * knee);
     CHECK(time_s > 1.0);
     if (lock) {
         CHECK(skate <= 1.0);
         CHECK(pen <= 5.0);
+        /* A lock placed before the live rig's legs were measured bent a
+         * straight knee 7.5 cm forward on Ges02 (keep_bend). */
+        CHECK(knee <= 0.04);
     }
     rf_footlock_live_free(fl);
     rf_solve_live_free(ls);

@@ -111,11 +111,8 @@ static float lift_root(float dn, float disc)
     return t1 >= 0 ? t1 : t2 > 0 ? t2 : 0.0f;
 }
 
-/* The heel lifted about the toe: the ankle at distance len from the toe P
- * and reach from the hip H, in the foot's upright plane (through P, the
- * ankle *ankle and up: the ankle does not swing sideways), the one of the
- * two nearest *ankle: into *ankle, 1; 0 (untouched) where there is none. */
-static int pivot_ankle(rf_vec3 *ankle, rf_vec3 H, float reach, rf_vec3 P, float len, rf_vec3 up)
+int rf__footlock_pivot_ankle(rf_vec3 *ankle, rf_vec3 H, float reach, rf_vec3 P, float len,
+                             rf_vec3 up)
 {
     rf_vec3 f = rf_vec3_sub(P, *ankle);
     f = rf_vec3_sub(f, rf_vec3_scale(up, rf_vec3_dot(f, up)));
@@ -151,7 +148,7 @@ void rf__footlock_ik(const rf_rig *rig, rf_quat *local, const leg *l, const leg_
     rf_quat Wp = wr[rig->bones[l->up].parent], Wu = wr[l->up], Wl = wr[l->low];
     float a = l->a, b = l->b;
     /* Out of reach: the heel lifts about the toe, which stays where the
-     * lock puts it (pivot_ankle), rather than the ankle sliding towards
+     * lock puts it (rf__footlock_pivot_ankle), rather than the ankle sliding towards
      * the hip; where even the toe is out of reach, the ankle rises
      * straight above its target. */
     rf_vec3 goal = s->target, D = rf_vec3_sub(goal, H), toe_at = goal;
@@ -164,7 +161,8 @@ void rf__footlock_ik(const rf_rig *rig, rf_quat *local, const leg *l, const leg_
         rf_vec3 low = rf_vec3_add(goal, rf_vec3_scale(up, PIVOT_FROM));
         toe_at = rf_vec3_add(low, rf_quat_rotate(s->target_rot, rig->bones[l->toe].offset));
         rf_vec3 g = low;
-        pivot = pivot_ankle(&g, H, reach, toe_at, rf_vec3_length(rig->bones[l->toe].offset), up);
+        pivot = rf__footlock_pivot_ankle(&g, H, reach, toe_at,
+                                         rf_vec3_length(rig->bones[l->toe].offset), up);
         /* never a heel swung down below its lock (a hip behind the foot) */
         if (pivot && rf_vec3_dot(rf_vec3_sub(g, low), up) < -1e-3f)
             pivot = 0;
@@ -478,7 +476,7 @@ static float reach_drop(const floor_ctx *fc, rf_vec3 H, rf_vec3 T, float reach)
     return drop > 0 ? drop : 0.0f;
 }
 
-/* How far the heel of leg sample ls lifts about its toe (pivot_ankle)
+/* How far the heel of leg sample ls lifts about its toe (rf__footlock_pivot_ankle)
  * with the hip lowered by d: the ankle's height above its lock's. */
 static float heel_at(const floor_ctx *fc, const rf_rig *rig, const leg *l, const leg_sample *ls,
                      float reach, float d)
@@ -492,7 +490,8 @@ static float heel_at(const floor_ctx *fc, const rf_rig *rig, const leg *l, const
         return rise;
     rf_vec3 A = rf_vec3_add(ls->target, rf_vec3_scale(fc->n, PIVOT_FROM)), low = A;
     rf_vec3 off = rf_quat_rotate(ls->target_rot, rig->bones[l->toe].offset);
-    if (!pivot_ankle(&A, H, reach, rf_vec3_add(low, off), rf_vec3_length(off), fc->n) ||
+    if (!rf__footlock_pivot_ankle(&A, H, reach, rf_vec3_add(low, off), rf_vec3_length(off),
+                                  fc->n) ||
         height(fc, A) < height(fc, low) - 1e-3f)
         return rise;
     return height(fc, A) - height(fc, ls->target);

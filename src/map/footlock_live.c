@@ -37,6 +37,7 @@
 #define LIVE_SMOOTH       3       /* samples the solved ankle is averaged over */
 #define LIVE_HIDDEN       30      /* frames a lock holds a foot the sensor cannot see */
 #define LIVE_HIDDEN_REACH 0.30f   /* m beyond the leg's length: the body walked away */
+#define KEEP_BEND_MAX     0.05f   /* m the heel may turn down about the toe (keep_bend) */
 
 typedef struct {
     int locked, release, settle, hidden;
@@ -203,6 +204,30 @@ static float live_leg_step(live_leg *lg, const floor_ctx *fc, const rf_rig *rig,
     return w * soft_hold(fc, mean, lg->target);
 }
 
+/* A lock's target nearer the hip than the solved ankle: the heel lowered
+ * about the toe (which stays) until the ankle is as far from the hip as
+ * the solved one, so the knee bends no more than the solve bends it. Live,
+ * the rig's legs are still being measured and the solved ankle can drift
+ * centimetres from a lock placed seconds ago; a straight leg shortened by
+ * a centimetre bends its knee far forward. */
+static void keep_bend(const floor_ctx *fc, const rf_rig *rig, const leg *l, rf_vec3 hip,
+                      rf_vec3 ankle, leg_sample *ls)
+{
+    float want = rf_vec3_distance(hip, ankle), full = REACH * (l->a + l->b);
+    want = want < full ? want : full;
+    if (rf_vec3_distance(hip, ls->target) >= want)
+        return;
+    rf_vec3 off = rf_quat_rotate(ls->target_rot, rig->bones[l->toe].offset);
+    rf_vec3 toe = rf_vec3_add(ls->target, off), g = ls->target;
+    float len = rf_vec3_length(off);
+    if (!rf__footlock_pivot_ankle(&g, hip, want, toe, len, fc->n) || height(fc, g) < 0 ||
+        rf_vec3_distance(g, ls->target) > KEEP_BEND_MAX)
+        return;
+    rf_vec3 to = rf_vec3_sub(toe, g);
+    ls->target_rot = rf_quat_normalize(rf_quat_mul(rf_quat_from_to(off, to), ls->target_rot));
+    ls->target = g;
+}
+
 /* 1 when neither the Ankle nor the Foot of the performer's leg side
  * (RF_LEFT, RF_RIGHT) of body body_id is Tracked in frame. */
 static int leg_hidden(const rf_frame *frame, uint64_t body_id, int side)
@@ -264,6 +289,8 @@ int rf_footlock_live_apply(rf_footlock_live *fl, const rf_rig *rig, const rf_fra
         float low = rf__footlock_foot_low(&fc, rig, &l, ls.target, ls.target_rot);
         if (low < 0)
             ls.target = rf_vec3_add(ls.target, rf_vec3_scale(fc.n, -low));
+        if (w > 0)
+            keep_bend(&fc, rig, &l, wp[l.up], ls.ankle, &ls);
         if (w <= 0 && low >= 0)
             continue;
         rf__footlock_ik(rig, pose->local, &l, &ls, wp, wr, fc.n);

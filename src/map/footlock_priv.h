@@ -75,6 +75,12 @@ leg rf__footlock_leg_of(const rf_rig *rig, int side);
  * up the floor's normal. */
 void rf__footlock_ik(const rf_rig *rig, rf_quat *local, const leg *l, const leg_sample *s,
                      const rf_vec3 *wp, const rf_quat *wr, rf_vec3 up);
+/* The heel turned about the toe: the ankle at distance len from the toe P
+ * and reach from the hip H, in the foot's upright plane (through P, the
+ * ankle *ankle and up: the ankle does not swing sideways), the one of the
+ * two nearest *ankle: into *ankle, 1; 0 (untouched) where there is none. */
+int rf__footlock_pivot_ankle(rf_vec3 *ankle, rf_vec3 H, float reach, rf_vec3 P, float len,
+                             rf_vec3 up);
 /* The lowest height of a foot with its ankle at p turned by r. */
 float rf__footlock_foot_low(const floor_ctx *fc, const rf_rig *rig, const leg *l, rf_vec3 p,
                             rf_quat r);
