@@ -199,10 +199,12 @@ static void chain_gap(const rf_take *raw, const char *spec, double *live_mean, d
     *off_mean = 0.0;
     rf_take a, b;
     rf_chain *ca = NULL, *cb = NULL;
-    REQUIRE(rf_take_init(&a, &raw->meta) == 0 && rf_take_init(&b, &raw->meta) == 0);
-    for (size_t f = 0; f < raw->count; f++)
-        REQUIRE(rf_take_append(&a, &raw->frames[f]) == 0 &&
-                rf_take_append(&b, &raw->frames[f]) == 0);
+    REQUIRE(rf_take_init(&a, &raw->meta) == 0);
+    REQUIRE(rf_take_init(&b, &raw->meta) == 0);
+    for (size_t f = 0; f < raw->count; f++) {
+        REQUIRE(rf_take_append(&a, &raw->frames[f]) == 0);
+        REQUIRE(rf_take_append(&b, &raw->frames[f]) == 0);
+    }
     REQUIRE(rf_chain_parse(&ca, spec, &raw->meta) == 0);
     REQUIRE(rf_chain_parse(&cb, RF_FILTER_DEFAULT_OFFLINE, &raw->meta) == 0);
     CHECK(rf_chain_apply_take(ca, &a) == 0);
@@ -230,7 +232,8 @@ static void chain_gap(const rf_take *raw, const char *spec, double *live_mean, d
         }
         sample++;
     }
-    CHECK(ln > 1000 && on == ln);
+    CHECK(ln > 1000);
+    CHECK(on == ln);
     *live_mean = summarize(le, ln).mean;
     *off_mean = summarize(oe, on).mean;
     free(le);
