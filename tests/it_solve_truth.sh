@@ -5,10 +5,13 @@
 # variation measured on the vendored Ges01 capture, self-occlusion);
 # `reflecta convert --rig kinect` exports them; solve_score compares our FK
 # of the BVH with the truth after one similarity alignment. Checks:
-#   - the default export's true error: at most 1.5 cm mean at 45 degrees
-#     (the issue's target is 2.0; main reaches 1.20); at 90 degrees at most
-#     2.0 cm, the issue's target (main reaches 1.93 since the takes carry
-#     Kinect's bone-length tails, 1.89 before; 2.00 before the
+#   - the default export's true error: at most 1.27 cm mean at 0 degrees
+#     (1.37 before the fit discounted bone-length excursions, 1.18 with);
+#     at most 1.33 cm mean at 45 degrees (the issue's target is 2.0; main
+#     reaches 1.25, 1.40 before the excursions were discounted); at 90
+#     degrees at most 2.0 cm, the issue's target (main reaches 1.85 since
+#     the excursions are discounted; 1.94 before, since the takes carry
+#     Kinect's bone-length tails, 1.89 before those; 2.00 before the
 #     whole-take fit's later passes and the hidden-leg prior, 2.74 before
 #     the fit followed hidden limbs, 4.4 before it used inferred joints
 #     across the ray);
@@ -43,8 +46,13 @@ if ! "$TRUTH" motion "$TMP/motion.bvh"; then
     echo "FAIL: solve_truth motion"
     exit 1
 fi
-for view in 45 90; do
-    bound=1.5
+for view in 0 45 90; do
+    # At 0 and 45 degrees the bone-length excursions dominate: 1.37 and
+    # 1.40 cm while the fit followed the joints' lengths, 1.18 and 1.25
+    # with its targets moved back toward the rest lengths (solve.c,
+    # FIT_LEN_GAIN).
+    bound=1.33
+    [ $view = 0 ] && bound=1.27
     [ $view = 90 ] && bound=2.0
     t=$TMP/side$view
     if ! "$TRUTH" make "$TMP/motion.bvh" "$t.mocap" "$t.truth.mocap" --view $view \

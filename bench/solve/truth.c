@@ -42,9 +42,16 @@
  * makes up the variance between the two. Without them the plain fit of
  * issue 13 (solve_score --plain) stayed within 0.49 to 0.57 cm mean of the
  * synthetic takes' Tracked joints against 0.51 to 0.82 on the captures. */
-#define TAIL_MAX     0.10 /* metres: a longer deviation is a spike (synth.c makes those) */
-#define EXC_SHARE    0.10
-#define EXC_FRAMES   30
+#define TAIL_MAX   0.10 /* metres: a longer deviation is a spike (synth.c makes those) */
+#define EXC_SHARE  0.10
+#define EXC_FRAMES 30
+/* With --alone, a joint whose two bones' lengths anti-correlate at least
+ * this much on the captures is displaced itself (bone_model.alone), not
+ * its subtree. On the 7 shared captures: ShoulderLeft (SpineShoulder-ShoulderLeft against
+ * ShoulderLeft-ElbowLeft, -0.53) and HipRight (SpineBase-HipRight against
+ * HipRight-KneeRight, -0.37); the elbows' pairs are -0.11 and -0.05, the
+ * knees' +0.40 and +0.11, the rest -0.24 to +0.42 (`solve_truth model`). */
+#define ALONE_MIN_R  -0.25
 #define MAX_PERFORM  2
 #define BODY_ID_BASE 72057594037928000ull
 
@@ -83,7 +90,8 @@ static double median_of(double *v, size_t n)
 void bone_measure(bone_model *bm, const noise_model *nm, char **csv, int ncsv)
 {
     double dev_sum2[NJ] = {0}, lag_sum[NJ] = {0}, lag_sq[NJ] = {0}, tail_sum2[NJ] = {0};
-    size_t lag_n[NJ] = {0}, tail_n[NJ] = {0};
+    double adj_xy[NJ] = {0}, adj_xx[NJ] = {0}, adj_yy[NJ] = {0};
+    size_t lag_n[NJ] = {0}, tail_n[NJ] = {0}, adj_n[NJ] = {0};
     double *devs[NJ];
     size_t ndev[NJ] = {0}, cap = 0;
     memset(bm, 0, sizeof *bm);
@@ -102,6 +110,9 @@ void bone_measure(bone_model *bm, const noise_model *nm, char **csv, int ncsv)
         const rf_take *t = &takes[f];
         double *len = malloc((t->count ? t->count : 1) * sizeof *len);
         double *tmp = malloc((t->count ? t->count : 1) * sizeof *tmp);
+        double *dev = malloc((t->count ? t->count : 1) * NJ * sizeof *dev);
+        for (size_t i = 0; i < t->count * NJ; i++)
+            dev[i] = NAN;
         for (int k = 1; k < NJ; k++) {
             int p = rf_kinect_joint_parent(k);
             size_t m = 0;
@@ -122,6 +133,7 @@ void bone_measure(bone_model *bm, const noise_model *nm, char **csv, int ncsv)
                 if (isnan(len[i]))
                     continue;
                 double e = len[i] - med;
+                dev[i * NJ + (size_t)k] = e;
                 devs[k][ndev[k]++] = e;
                 dev_sum2[k] += e * e;
                 if (fabs(e) < TAIL_MAX) {
@@ -138,6 +150,22 @@ void bone_measure(bone_model *bm, const noise_model *nm, char **csv, int ncsv)
                 }
             }
         }
+        /* Adjacent bones: a spike (TAIL_MAX) on either is left out. */
+        for (int k = 1; k < NJ; k++) {
+            int p = rf_kinect_joint_parent(k);
+            if (rf_kinect_joint_parent(p) < 0)
+                continue;
+            for (size_t i = 0; i < t->count; i++) {
+                double x = dev[i * NJ + (size_t)p], y = dev[i * NJ + (size_t)k];
+                if (isnan(x) || isnan(y) || fabs(x) >= TAIL_MAX || fabs(y) >= TAIL_MAX)
+                    continue;
+                adj_xy[k] += x * y;
+                adj_xx[k] += x * x;
+                adj_yy[k] += y * y;
+                adj_n[k]++;
+            }
+        }
+        free(dev);
         free(len);
         free(tmp);
         rf_take_dispose(&takes[f]);
@@ -174,6 +202,23 @@ void bone_measure(bone_model *bm, const noise_model *nm, char **csv, int ncsv)
             lag_n[k] && var > white ? (lag_sum[k] / (double)lag_n[k]) / (var - white) : 0.9;
         bm->rho[k] = rho < 0.0 ? 0.0 : rho > 0.995 ? 0.995 : rho;
     }
+    for (int k = 1; k < NJ; k++)
+        bm->adj[k] = adj_n[k] >= 20 && adj_xx[k] > 0 && adj_yy[k] > 0
+                         ? adj_xy[k] / sqrt(adj_xx[k] * adj_yy[k])
+                         : 0.0;
+    /* The joint alone: where joint k's two bones (its own and its one
+     * child's) anti-correlate (ALONE_MIN_R), the joint itself is what
+     * moves. All of its own bone's variation then moves it alone (a
+     * smaller share gave the synthetic takes no anti-correlation to
+     * speak of: -0.27 at ShoulderLeft with half of it, -0.28 with all,
+     * against -0.53 measured; the child's own variation dilutes it). */
+    for (int k = 1; k < NJ; k++) {
+        int child = -1, nc = 0;
+        for (int c = 1; c < NJ; c++)
+            if (rf_kinect_joint_parent(c) == k)
+                child = c, nc++;
+        bm->alone[k] = nc == 1 && bm->adj[child] < ALONE_MIN_R ? 1.0 : 0.0;
+    }
     for (int k = 0; k < NJ; k++)
         free(devs[k]);
     free(takes);
@@ -190,6 +235,7 @@ typedef struct {
     uint64_t seed;
     int keep_rot;
     int clean; /* the truth itself: no noise, lengths kept, nothing hidden */
+    int alone; /* joints whose two bones anti-correlate move alone (ALONE_MIN_R) */
 } make_opts;
 
 /* The take of tr as it is: every frame, every joint Tracked. */
@@ -441,6 +487,8 @@ static int make(const char *bvh, const char *take_path, const char *truth_path, 
         memset(bm.sd, 0, sizeof bm.sd);
         memset(bm.exc, 0, sizeof bm.exc);
     }
+    if (o->clean || !o->alone)
+        memset(bm.alone, 0, sizeof bm.alone);
     rng ^= o->seed * 0x9e3779b97f4a7c15ull;
     int np = o->variant == 2 ? 2 : 1;
     truth tr[MAX_PERFORM];
@@ -501,15 +549,24 @@ static int make(const char *bvh, const char *take_path, const char *truth_path, 
         int exc_left[NJ] = {0};
         rf_vec3 bias[NJ];
         memset(bias, 0, sizeof bias);
-        for (int k = 0; k < NJ; k++)
+        int alone_child[NJ];
+        for (int k = 0; k < NJ; k++) {
             e[k] = grand() * bm.sd[k];
+            alone_child[k] = -1;
+            for (int c = 0; c < NJ; c++)
+                if (rf_kinect_joint_parent(c) == k)
+                    alone_child[k] = alone_child[k] < 0 ? c : NJ;
+            if (alone_child[k] == NJ)
+                alone_child[k] = -1;
+        }
         for (size_t i = 0; i < n; i++) {
             const rf_vec3 *src = tr[p].pos + i * NJ;
             rf_vec3 *dst = meas[p].pos + i * NJ;
+            rf_vec3 anchor[NJ]; /* where the subtree below each joint hangs */
             for (int m = 0; m < NJ; m++) {
                 int k = order[m], par = rf_kinect_joint_parent(k);
                 if (par < 0) {
-                    dst[k] = src[k];
+                    dst[k] = anchor[k] = src[k];
                     continue;
                 }
                 double r = bm.rho[k];
@@ -529,8 +586,23 @@ static int make(const char *bvh, const char *take_path, const char *truth_path, 
                 double len = rf_vec3_length(bone), want = len + e[k] + x;
                 if (want < 0.5 * len)
                     want = 0.5 * len;
-                float s = len > 1e-6 ? (float)(want / len) : 1.0f;
-                dst[k] = rf_vec3_add(dst[par], rf_vec3_scale(bone, s));
+                /* The subtree follows all but the joint's own share, which
+                 * moves the joint alone along the bisector of its two
+                 * bones: this bone longer by it, the child's shorter. */
+                double a = bm.alone[k];
+                float s = !(len > 1e-6) ? 1.0f
+                          : a > 0.0     ? (float)((len + (1.0 - a) * (want - len)) / len)
+                                        : (float)(want / len);
+                anchor[k] = rf_vec3_add(anchor[par], rf_vec3_scale(bone, s));
+                dst[k] = anchor[k];
+                if (a > 0.0 && alone_child[k] >= 0 && len > 1e-6) {
+                    rf_vec3 uk = rf_vec3_scale(bone, (float)(1.0 / len));
+                    rf_vec3 uc = rf_vec3_normalize(rf_vec3_sub(src[alone_child[k]], src[k]));
+                    double den = 1.0 + (double)rf_vec3_dot(uk, uc);
+                    den = den < 0.5 ? 0.5 : den;
+                    dst[k] = rf_vec3_add(dst[k], rf_vec3_scale(rf_vec3_add(uk, uc),
+                                                               (float)(a * (want - len) / den)));
+                }
             }
             const rf_vec3 *all = clean + i * np * NJ;
             for (int k = 0; k < NJ; k++) {
@@ -676,6 +748,18 @@ static int model(char **csv, int ncsv)
         printf("| %s | %zu | %.1f | %.1f | %.2f | %.1f | %.1f |\n", rf_kinect_joint_name(k),
                bm.samples[k], bm.raw_sd[k] * 1000, bm.sd[k] * 1000, bm.rho[k], bm.rms[k] * 1000,
                bm.exc[k] * 1000);
+    printf("\nAdjacent bones: correlation of a bone's length deviation with its parent "
+           "bone's (spikes over %.0f cm left out), and the share of the parent bone's "
+           "variation that moves its end joint alone in the synthetic takes:\n\n"
+           "| bone (ending at) | parent bone (ending at) | correlation | joint alone |\n"
+           "|---|---|---:|---:|\n",
+           TAIL_MAX * 100);
+    for (int k = 1; k < NJ; k++) {
+        int p = rf_kinect_joint_parent(k);
+        if (rf_kinect_joint_parent(p) >= 0)
+            printf("| %s | %s | %.2f | %.2f |\n", rf_kinect_joint_name(k), rf_kinect_joint_name(p),
+                   bm.adj[k], bm.alone[p]);
+    }
     printf("\nMeasured on %zu captures, %zu frames: dropped frames %.2f%%, Inferred runs %.1f "
            "frames.\n",
            nm.files, nm.frames, 100 * nm.drop, nm.inferred_run);
@@ -702,6 +786,8 @@ static void usage(FILE *fp)
             "  --orientations  keep synth.c's orientations (CMU bone frames, not Kinect's)\n"
             "  --clean         the truth itself as the take: no noise, no length variation,\n"
             "                  nothing hidden (the solve's structural error alone)\n"
+            "  --alone         a joint whose two bones' lengths anti-correlate on the\n"
+            "                  captures moves alone, not with its subtree (README.md)\n"
             "motion: a procedural truth with the CMU hierarchy (wave, reach across, fast arm\n"
             "swing, squat), for runs without the CMU files.\n"
             "model: prints the bone-length variation measured on the captures.\n"
@@ -718,7 +804,7 @@ int main(int argc, char **argv)
     char **csv = calloc((size_t)argc, sizeof *csv);
     const char *pos[3] = {NULL, NULL, NULL};
     int ncsv = 0, npos = 0;
-    make_opts o = {0, 0, 0.0, NULL, 0, 0, 0};
+    make_opts o = {0, 0, 0.0, NULL, 0, 0, 0, 0};
     for (int i = 2; i < argc; i++) {
         const char *a = argv[i];
         int more = i + 1 < argc;
@@ -758,6 +844,8 @@ int main(int argc, char **argv)
             o.keep_rot = 1;
         } else if (!strcmp(a, "--clean")) {
             o.clean = 1;
+        } else if (!strcmp(a, "--alone")) {
+            o.alone = 1;
         } else if (a[0] == '-' && a[1]) {
             fprintf(stderr, TOOL ": unknown option %s (see --help)\n", a);
             free(csv);

@@ -23,6 +23,14 @@ typedef struct {
     double raw_sd[NJ];
     double rms[NJ]; /* RMS of the length about its median, spikes left out */
     double exc[NJ]; /* peak of the length excursions (truth.c: EXC_*) */
+    /* Correlation of the bone's length deviation with its parent bone's
+     * (the bone ending at the joint's parent), frames where both are
+     * Tracked at all three joints; 0 where too few. */
+    double adj[NJ];
+    /* 1 where the variation of the bone ending at joint k moves joint k
+     * alone (its children stay), along the bisector of its two bones:
+     * where adj[] of its one child is clearly negative (truth.c). */
+    double alone[NJ];
     size_t samples[NJ];
 } bone_model;
 

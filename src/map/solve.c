@@ -869,6 +869,83 @@ static int rig_builtin(rf_rig *rig, const char *name)
  * and keeps one. */
 #define FIT_PASSES 3
 
+/*
+ * Bone-length excursions. Kinect's bone lengths wander about the
+ * performer's: on the shared captures a bone's RMS about its median is 1.3
+ * to 3 times its robust spread (bench/solve/README.md: a forearm 3 to 6 cm
+ * longer while it points at the sensor), and adjacent bones' deviations
+ * are mostly uncorrelated (`solve_truth model`), so the joint and what
+ * hangs below it are displaced together along the bone. A rig of constant
+ * lengths that follows such joints turns its bones to reach them: the pose
+ * goes wrong to follow a length it cannot have. So before the fit, every
+ * target below a bone whose two joints are Tracked is moved back along
+ * that bone by FIT_LEN_GAIN of its deviation from the rest length beyond
+ * FIT_LEN_DEAD_M, its subtree with it: the fit compares the joints' shape
+ * more than their lengths. Only part of the deviation: the shared
+ * captures are scored against those very joints (issue 13's measure), and
+ * each tenth of the gain costs them up to 0.01 cm mean. On the synthetic
+ * truth (bench/solve, 7-capture noise, CMU and procedural at 0, 45, 90
+ * degrees) the default export's true error falls by 0.06 to 0.22 cm (the
+ * whole deviation gains two to three times that at 0 and 45 degrees, but
+ * costs up to +0.6 cm against the captures; 0.4 of it put the live path
+ * 1.8 mm behind the whole take's on Ges01, test_solve_live's bound);
+ * Ges05, the capture nearest its target, goes from 1.14 to 1.16 cm (solve
+ * alone; the target is 1.2).
+ * Joints that move alone (two adjacent bones anti-correlated: ShoulderLeft
+ * and HipRight on the captures), handled apart, did worse on the truth.
+ */
+#define FIT_LEN_GAIN   0.3f
+#define FIT_LEN_DEAD_M 0.01f
+/* A longer deviation is a wrong joint, not a length (the captures'
+ * excursions peak at 3 to 8 cm, `solve_truth model`; test_solve's elbow
+ * 30 cm off): the robust loss takes it, its subtree is not moved. */
+#define FIT_LEN_MAX_M 0.15f
+
+typedef struct {
+    float len[RF_KJ_COUNT]; /* rest length of the bone ending at joint k; 0: none */
+    int order[RF_KJ_COUNT]; /* parents first */
+} fit_lengths;
+
+/* Rest lengths and the order. */
+static void fit_lengths_init(fit_lengths *fl, const rf_vec3 *rest)
+{
+    memset(fl, 0, sizeof *fl);
+    int m = 0, done[RF_KJ_COUNT] = {0};
+    while (m < RF_KJ_COUNT)
+        for (int k = 0; k < RF_KJ_COUNT; k++) {
+            int p = rf_kinect_joint_parent(k);
+            if (!done[k] && (p < 0 || done[p])) {
+                done[k] = 1;
+                fl->order[m++] = k;
+            }
+        }
+    for (int k = 0; k < RF_KJ_COUNT; k++) {
+        int p = rf_kinect_joint_parent(k);
+        if (p >= 0)
+            fl->len[k] = rf_vec3_distance(rest[k], rest[p]);
+    }
+}
+
+/* Sample j's targets moved back toward the rest lengths (FIT_LEN_GAIN). */
+static void fit_lengths_apply(const fit_lengths *fl, const rf_joint *j, rf_vec3 *target)
+{
+    rf_vec3 shift[RF_KJ_COUNT];
+    for (int m = 0; m < RF_KJ_COUNT; m++) {
+        int k = fl->order[m], p = rf_kinect_joint_parent(k);
+        shift[k] = p < 0 ? rf_vec3_make(0, 0, 0) : shift[p];
+        if (p < 0 || !(fl->len[k] > 0.0f) || j[k].state != RF_TRACK_TRACKED ||
+            j[p].state != RF_TRACK_TRACKED || ((j[k].flags | j[p].flags) & RF_JOINT_FILLED))
+            continue;
+        rf_vec3 v = rf_vec3_sub(j[k].pos, j[p].pos);
+        float l = rf_vec3_length(v), e = l - fl->len[k], a = fabsf(e) - FIT_LEN_DEAD_M;
+        if (!(l > 1e-4f) || !(a > 0.0f) || fabsf(e) > FIT_LEN_MAX_M)
+            continue;
+        shift[k] = rf_vec3_sub(shift[k], rf_vec3_scale(v, copysignf(a, e) * FIT_LEN_GAIN / l));
+    }
+    for (int k = 0; k < RF_KJ_COUNT; k++)
+        target[k] = rf_vec3_add(target[k], shift[k]);
+}
+
 /* The fit's targets and weights for sample j (FIT_W_*). */
 static void fit_targets(const rf_joint *j, rf_vec3 *target, float *weight, float *share)
 {
@@ -884,7 +961,8 @@ static void fit_targets(const rf_joint *j, rf_vec3 *target, float *weight, float
 }
 
 /* The later passes over the whole take (FIT_PASSES). */
-static void fit_smooth(rf_motion *m, const rf__body_samples *s, const rf__fit_model *fm)
+static void fit_smooth(rf_motion *m, const rf__body_samples *s, const rf__fit_model *fm,
+                       const fit_lengths *fl)
 {
     size_t n = m->count, bc = m->rig.count;
     if (n < 3)
@@ -900,6 +978,7 @@ static void fit_smooth(rf_motion *m, const rf__body_samples *s, const rf__fit_mo
             rf_vec3 target[RF_KJ_COUNT];
             float weight[RF_KJ_COUNT], share[RF_KJ_COUNT];
             fit_targets(&s->j[f * s->jc], target, weight, share);
+            fit_lengths_apply(fl, &s->j[f * s->jc], target);
             rf_pose pose, mid;
             rf_motion_pose(m, f, &pose);
             mid = pose;
@@ -928,10 +1007,13 @@ static void fit_samples(rf_motion *m, const rf__body_samples *s, size_t fit_from
     if (!rf__fit_init(&fm, &m->rig))
         return;
     size_t bc = m->rig.count;
+    fit_lengths fl;
+    fit_lengths_init(&fl, m->rest);
     for (size_t f = fit_from; f < m->count; f++) {
         rf_vec3 target[RF_KJ_COUNT];
         float weight[RF_KJ_COUNT], share[RF_KJ_COUNT];
         fit_targets(&s->j[f * s->jc], target, weight, share);
+        fit_lengths_apply(&fl, &s->j[f * s->jc], target);
         rf_pose pose;
         rf_motion_pose(m, f, &pose);
         int warm = have_last && f > 0 && s->t[f] - s->t[f - 1] <= FIT_WARM_GAP_US;
@@ -943,7 +1025,7 @@ static void fit_samples(rf_motion *m, const rf__body_samples *s, size_t fit_from
         memcpy(m->local + f * bc, pose.local, bc * sizeof *pose.local);
     }
     if (fit_from == 0)
-        fit_smooth(m, s, &fm);
+        fit_smooth(m, s, &fm, &fl);
 }
 
 int rf_solve_body(rf_motion *out, const rf_take *take, uint64_t body_id, const char *rig_name,
