@@ -9,8 +9,9 @@
 #     (1.37 before the fit discounted bone-length excursions, 1.18 with);
 #     at most 1.33 cm mean at 45 degrees (the issue's target is 2.0; main
 #     reaches 1.25, 1.40 before the excursions were discounted); at 90
-#     degrees at most 2.0 cm, the issue's target (main reaches 1.85 since
-#     the excursions are discounted; 1.94 before, since the takes carry
+#     degrees at most 1.77 cm (the issue's target is 2.0; main reaches
+#     1.69 since hidden joints are bounded behind the torso, 1.85 before;
+#     1.94 before the excursions were discounted, since the takes carry
 #     Kinect's bone-length tails, 1.89 before those; 2.00 before the
 #     whole-take fit's later passes and the hidden-leg prior, 2.74 before
 #     the fit followed hidden limbs, 4.4 before it used inferred joints
@@ -51,9 +52,12 @@ for view in 0 45 90; do
     # 1.40 cm while the fit followed the joints' lengths, 1.18 and 1.25
     # with its targets moved back toward the rest lengths (solve.c,
     # FIT_LEN_GAIN).
+    # At 90 degrees the far arm and leg are hidden: 1.85 cm while the fit
+    # let a joint the torso hides come up to where the sensor reports it,
+    # 1.69 with its bound 5 cm further back (solve.c, FIT_HIDDEN_BACK_M).
     bound=1.33
     [ $view = 0 ] && bound=1.27
-    [ $view = 90 ] && bound=2.0
+    [ $view = 90 ] && bound=1.77
     t=$TMP/side$view
     if ! "$TRUTH" make "$TMP/motion.bvh" "$t.mocap" "$t.truth.mocap" --view $view \
         --noise "$DATA/Ges01_wavehand.csv" 2>"$t.log"; then

@@ -855,6 +855,9 @@ static int rig_builtin(rf_rig *rig, const char *name)
  * degrees 2.42 to 2.14 cm, two performers at 45 degrees 1.60 to 1.44);
  * the shared captures move by 0.01; about 12 us a frame more. */
 #define FIT_ITERATIONS_LIVE 4
+#define FIT_HIDDEN_GAP_M    0.03f
+#define FIT_HIDDEN_RAD_M    0.15f
+#define FIT_HIDDEN_BACK_M   0.05f
 /* The previous sample's fit is a candidate start up to this gap. */
 #define FIT_WARM_GAP_US 200000
 
@@ -957,6 +960,34 @@ static void fit_targets(const rf_joint *j, rf_vec3 *target, float *weight, float
                                                       : 0.0f;
         if (j[k].flags & RF_JOINT_FILLED)
             weight[k] *= FIT_W_FILLED;
+    }
+    /* An inferred joint behind the torso (a Tracked torso joint nearer the
+     * sensor by FIT_HIDDEN_GAP_M, within FIT_HIDDEN_RAD_M of its ray) is
+     * hidden by it: it lies behind the torso, and the sensor reports it
+     * nearer, at the depth of what hides it. Its bound along the ray moves
+     * FIT_HIDDEN_BACK_M back. On the synthetic side views (bench/solve)
+     * 0.05 to 0.25 cm lower true error at 90 degrees, up to 0.19 at 45,
+     * frontal within 0.01 (3 cm back: about half of that; 8 cm: worse on
+     * cmu_02_01). */
+    static const int torso[] = {RF_KJ_SPINE_BASE,    RF_KJ_SPINE_MID,      RF_KJ_SPINE_SHOULDER,
+                                RF_KJ_SHOULDER_LEFT, RF_KJ_SHOULDER_RIGHT, RF_KJ_HIP_LEFT,
+                                RF_KJ_HIP_RIGHT};
+    for (int k = 0; k < RF_KJ_COUNT; k++) {
+        float l = rf_vec3_length(j[k].pos);
+        if (j[k].state != RF_TRACK_INFERRED || !(l > 1e-3f))
+            continue;
+        rf_vec3 u = rf_vec3_scale(j[k].pos, 1.0f / l);
+        int hid = 0;
+        for (size_t c = 0; c < sizeof torso / sizeof *torso && !hid; c++) {
+            const rf_joint *o = &j[torso[c]];
+            if (torso[c] == k || o->state != RF_TRACK_TRACKED)
+                continue;
+            float along = rf_vec3_dot(o->pos, u);
+            rf_vec3 off = rf_vec3_sub(o->pos, rf_vec3_scale(u, along));
+            hid = along < l - FIT_HIDDEN_GAP_M && rf_vec3_length(off) < FIT_HIDDEN_RAD_M;
+        }
+        if (hid)
+            target[k] = rf_vec3_add(target[k], rf_vec3_scale(u, FIT_HIDDEN_BACK_M));
     }
 }
 
