@@ -31,7 +31,9 @@ static void test_tables(void)
             CHECK(b->parent < (int)i);
             CHECK(!rig.bones[b->parent].end_site);
             CHECK(rf_rig_find(&rig, b->name) == (int)i);
-            if (!b->end_site && b->parent >= 0 && b->tail >= 0)
+            /* A bone with a tail is driven by its tail's orientation, but
+             * the kinect rig's extra bones carry none (test_kinect_rig). */
+            if (!b->end_site && b->parent >= 0 && b->tail >= 0 && (r != 0 || b->joint >= 0))
                 CHECK(b->orient == b->tail);
         }
         /* Every non-leaf bone ends in something: a child or an End Site. */
@@ -47,28 +49,80 @@ static void test_tables(void)
     CHECK(!rf_rig_is_builtin("custom"));
 }
 
+/*
+ * The kinect rig: each of the 25 Kinect joints is a bone of that name at
+ * that place, under its Kinect parent, directly or through one of the four
+ * extra bones: ClavicleLeft/Right (SpineShoulder to the shoulder) and
+ * ThumbBaseLeft/Right (the hand to the thumb), zero-length from their
+ * parent, on no Kinect joint, pointing at the joint below them.
+ */
 static void test_kinect_rig(void)
 {
+    static const struct {
+        const char *name;
+        int parent, child;
+    } extra[] = {
+        {"ClavicleLeft", RF_KJ_SPINE_SHOULDER, RF_KJ_SHOULDER_LEFT},
+        {"ClavicleRight", RF_KJ_SPINE_SHOULDER, RF_KJ_SHOULDER_RIGHT},
+        {"ThumbBaseLeft", RF_KJ_HAND_LEFT, RF_KJ_THUMB_LEFT},
+        {"ThumbBaseRight", RF_KJ_HAND_RIGHT, RF_KJ_THUMB_RIGHT},
+    };
     rf_rig rig;
+    rf_vec3 p[RF_MAX_JOINTS], tpl[RF_KJ_COUNT];
     REQUIRE(rf_rig_init(&rig, "kinect") == 0);
+    rf_rig_rest_positions(&rig, p);
+    rf_rig_template_joints(tpl);
     CHECK(strcmp(rig.bones[0].name, "SpineBase") == 0);
-    size_t joints = 0;
-    for (size_t i = 0; i < rig.count; i++)
-        joints += !rig.bones[i].end_site;
+    size_t joints = 0, extras = 0;
+    for (size_t i = 0; i < rig.count; i++) {
+        joints += !rig.bones[i].end_site && rig.bones[i].joint >= 0;
+        extras += !rig.bones[i].end_site && rig.bones[i].joint < 0;
+    }
     CHECK(joints == RF_KJ_COUNT);
+    CHECK(extras == 4);
+    for (size_t e = 0; e < 4; e++) {
+        int b = rf_rig_find(&rig, extra[e].name);
+        REQUIRE(b > 0);
+        const rf_rig_bone *x = &rig.bones[b];
+        CHECK(x->joint == -1);
+        CHECK(x->orient == -1); /* the reflecta-2015 path holds it at its parent */
+        CHECK(x->tail == extra[e].child);
+        CHECK(!x->end_site);
+        CHECK(!x->finger);
+        CHECK(x->parent == rf_rig_bone_for_joint(&rig, extra[e].parent));
+        CHECK(rf_vec3_length(x->offset) == 0.0f);
+        CHECK(rf_vec3_distance(p[b], tpl[extra[e].parent]) < 1e-6f);
+        CHECK(rig.bones[rf_rig_bone_for_joint(&rig, extra[e].child)].parent == b);
+    }
     for (int k = 0; k < RF_KJ_COUNT; k++) {
         int b = rf_rig_bone_for_joint(&rig, k);
         REQUIRE(b >= 0);
         CHECK(strcmp(rig.bones[b].name, rf_kinect_joint_name(k)) == 0);
-        /* The hierarchy is Kinect's own. */
-        int p = rf_kinect_joint_parent(k);
-        if (p >= 0)
-            CHECK(rig.bones[b].parent == rf_rig_bone_for_joint(&rig, p));
+        CHECK(rf_rig_find(&rig, rf_kinect_joint_name(k)) == b);
+        CHECK(rf_vec3_distance(p[b], tpl[k]) < 1e-6f);
+        /* Kinect's hierarchy, through an extra bone where there is one. */
+        int kp = rf_kinect_joint_parent(k), bp = rig.bones[b].parent;
+        if (kp < 0) {
+            CHECK(bp == -1);
+        } else {
+            REQUIRE(bp >= 0);
+            if (rig.bones[bp].joint < 0)
+                bp = rig.bones[bp].parent;
+            CHECK(bp == rf_rig_bone_for_joint(&rig, kp));
+        }
         /* Leaves and only leaves carry an End Site. */
         int has_end = 0;
         for (size_t i = 0; i < rig.count; i++)
             has_end |= rig.bones[i].end_site && rig.bones[i].parent == b;
         CHECK(has_end == rf_kinect_joint_is_leaf(k));
+    }
+    /* Only the shoulders and the thumbs hang off an extra bone. */
+    for (size_t i = 0; i < rig.count; i++) {
+        int pj = rig.bones[i].parent >= 0 ? rig.bones[rig.bones[i].parent].joint : 0;
+        int k = rig.bones[i].joint;
+        if (pj < 0)
+            CHECK(k == RF_KJ_SHOULDER_LEFT || k == RF_KJ_SHOULDER_RIGHT || k == RF_KJ_THUMB_LEFT ||
+                  k == RF_KJ_THUMB_RIGHT);
     }
 }
 

@@ -28,18 +28,32 @@ static rf_quat aa(float x, float y, float z, float angle)
     return rf_quat_from_axis_angle(axis3(x, y, z), angle);
 }
 
+/* 1 for the kinect rig's bones that sit on no Kinect joint: the zero-length
+ * clavicles and thumb bases (End Sites excluded). */
+static int extra_bone(const rf_rig *rig, size_t b)
+{
+    return rig->bones[b].joint < 0 && !rig->bones[b].end_site;
+}
+
 /* A smooth, lively motion of the Kinect template rig: every bone turns a
  * little about a bone-specific axis, the root walks and turns. The
- * shoulder girdle stays rigid with the spine (see test_rigs). */
+ * shoulder girdle stays rigid with the spine (see test_rigs): the
+ * clavicles and the thumb bases stay at rest, and each bone's motion is
+ * keyed to its place in the rig without them (Kinect's own hierarchy). */
 static void make_pose(const rf_rig *rig, int i, rf_pose *pose)
 {
     float t = (float)i * 0.0333f;
     rf_pose_rest(pose);
     pose->root = axis3(0.3f * sinf(0.5f * t), 0.02f * sinf(3.0f * t), 0.2f * t);
+    size_t extras = 0;
     for (size_t b = 0; b < rig->count; b++) {
+        if (extra_bone(rig, b)) {
+            extras++;
+            continue;
+        }
         if (rig->bones[b].end_site || strcmp(rig->bones[b].name, "SpineShoulder") == 0)
             continue;
-        float k = (float)b;
+        float k = (float)(b - extras);
         rf_vec3 ax =
             rf_vec3_normalize(axis3(sinf(k * 1.3f), cosf(k * 0.7f), sinf(k * 2.1f) + 0.3f));
         float amp = b == 0 ? 1.2f : 0.6f;

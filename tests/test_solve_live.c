@@ -251,11 +251,14 @@ static void chain_gap(const rf_take *raw, const char *spec, double *live_mean, d
  * solve), on the fixtures (no alignment: the export frame): issue 13 wants
  * the live within 3 mm. The chain tuned on the live solve is 1.6 and 2.0 mm
  * over; with a 2 cm max deviation and 0.4 frames of prediction in its Holt
- * stage it was 2.0 and 2.4 mm over. */
+ * stage it was 2.0 and 2.4 mm over. The kinect rig's clavicles and thumb
+ * bases lowered both paths (Ges01 live 11.5 to 10.2 mm, whole take 10.0 to
+ * 8.3; Ges06 12.0 to 10.8, 9.9 to 8.8), the whole take more on Ges01: 1.9
+ * mm over. */
 static void test_live_chain(void)
 {
     static const char *const takes[] = {"Ges01_wavehand.csv", "Ges06_chickenwing.csv"};
-    static const double bound[] = {0.0018, 0.00225};
+    static const double bound[] = {0.0021, 0.00225};
     for (int t = 0; t < 2; t++) {
         rf_take take;
         REQUIRE(read_take(&take, takes[t]) == 0);

@@ -102,8 +102,12 @@ typedef struct {
 
 /**
  * Fills rig with a built-in definition in its T-pose, sized for a default
- * adult (about 1.75 m): "kinect" (the 25 JointType names, SpineBase the
- * root, End Sites after Head, the hand tips, thumbs and feet), "mecanim"
+ * adult (about 1.75 m): "kinect" (the 25 JointType names at their joints,
+ * SpineBase the root, in Kinect's hierarchy but for four zero-length bones
+ * that free the shoulders and the thumbs: ClavicleLeft/Right between
+ * SpineShoulder and each shoulder, ThumbBaseLeft/Right between each hand
+ * and its thumb, on no joint; End Sites after Head, the hand tips, thumbs
+ * and feet), "mecanim"
  * (Unity HumanBodyBones names: Hips ... LeftLittleDistal; no eyes, jaw or
  * UpperChest) or "mixamo" ("mixamorig:Hips", ..., Spine/Spine1/Spine2;
  * Mixamo's leaf bones HeadTop_End, *4 and *Toe_End are the End Sites).

@@ -127,7 +127,8 @@ def solve(
 ) -> Motion:
     """Solves one body of ``take`` onto a rig, as the animation exports do.
 
-    - ``rig``: "kinect" (the default for Kinect takes: the 25 JointType names), "mecanim"
+    - ``rig``: "kinect" (the default for Kinect takes: the 25 JointType names, and
+      ClavicleLeft/Right, ThumbBaseLeft/Right above the shoulders and the thumbs), "mecanim"
       (Unity HumanBodyBones) or "mixamo" ("mixamorig:Hips", ...); a custom take (read from
       BVH) keeps its own hierarchy (``None``);
     - ``body``: index into ``take.ids`` (bodies in order of first appearance);

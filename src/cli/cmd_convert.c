@@ -35,7 +35,8 @@ const cli_opt convert_opts[] = {
      "kinect or wide", 0},
     {"--rig", 0, OPT_RIG, "RIG",
      ".bvh: kinect (default: the Kinect JointType names, SpineBase\n"
-     "the root), mecanim (Unity HumanBodyBones) or mixamo\n"
+     "the root, Clavicle and ThumbBase bones above the shoulders\n"
+     "and thumbs), mecanim (Unity HumanBodyBones) or mixamo\n"
      "(mixamorig:Hips, ...); a .bvh input keeps its own skeleton",
      "kinect, mecanim or mixamo", 0},
     {"--fps", 0, OPT_FPS, "N",

@@ -110,14 +110,22 @@ static const bone_def kinect_centre[] = {
     END_OFS("Head_End", "Head", 0.0f, 0.10f, 0.0f),
 };
 
+/* ClavicleLeft and ThumbBaseLeft: zero-length bones at SpineShoulder and at
+ * HandLeft, pointing at the shoulder and at the thumb, so that a shrug or
+ * an opening thumb can be followed (Kinect's hierarchy hangs the neck and
+ * both shoulders off one bone, and the tip and the thumb off the hand).
+ * They carry no Kinect orientation: the reflecta-2015 path keeps them at
+ * their parent's rotation. */
 static const bone_def kinect_arm[] = {
-    {"ShoulderLeft", "SpineShoulder", SL, EL, EL, AT(SL), TW_ELBOW, 0, 0, 0},
+    {"ClavicleLeft", "SpineShoulder", NO, SL, NO, SS, SS, 0.0f, 0.0f, 0.0f, 0.0f, NOTWIST, 0, 0, 0},
+    {"ShoulderLeft", "ClavicleLeft", SL, EL, EL, AT(SL), TW_ELBOW, 0, 0, 0},
     {"ElbowLeft", "ShoulderLeft", EL, WL, WL, AT(EL), TW_FOREARM, 0, 0, 0},
     {"WristLeft", "ElbowLeft", WL, HL, HL, AT(WL), TW_HAND, 0, 0, 0},
     {"HandLeft", "WristLeft", HL, TL, TL, AT(HL), NOTWIST, 0, 0, 0},
     {"HandTipLeft", "HandLeft", TL, NO, NO, AT(TL), NOTWIST, 0, 0, 0},
     END_OFS("HandTipLeft_End", "HandTipLeft", 0.02f, 0.0f, 0.0f),
-    {"ThumbLeft", "HandLeft", THL, NO, NO, AT(THL), NOTWIST, 0, 0, 0},
+    {"ThumbBaseLeft", "HandLeft", NO, THL, NO, HL, HL, 0.0f, 0.0f, 0.0f, 0.0f, NOTWIST, 0, 0, 0},
+    {"ThumbLeft", "ThumbBaseLeft", THL, NO, NO, AT(THL), NOTWIST, 0, 0, 0},
     END_OFS("ThumbLeft_End", "ThumbLeft", 0.015f, 0.0f, 0.015f),
 };
 

@@ -5,7 +5,9 @@
  *
  * Options (rf_write_options):
  *   rig            "kinect" (default; the 25 JointType names, SpineBase the
- *                  root), "mecanim" or "mixamo"; a custom take (read from
+ *                  root, and the zero-length ClavicleLeft/Right and
+ *                  ThumbBaseLeft/Right above the shoulders and the thumbs:
+ *                  skeleton.h), "mecanim" or "mixamo"; a custom take (read from
  *                  BVH) keeps its own hierarchy and takes no rig.
  *   fps            the output rate; 0 = the take's nominal fps (else the
  *                  median sample interval, else 30). Frame k is the pose at
