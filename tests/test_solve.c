@@ -7,6 +7,7 @@
  * writer end to end (resampling, units, channel order, several bodies).
  */
 #include "test.h"
+#include "solve_fk.h"
 
 #include <unistd.h>
 
@@ -174,34 +175,6 @@ static void test_rest_robust(void)
     CHECK(fabsf(rest[RF_KJ_KNEE_LEFT].z) < 1e-4f);
     CHECK(rf_solve_rest(rest, &scale, &take, 8, 0) == RF_ENOTFOUND);
     rf_take_dispose(&take);
-}
-
-/* Mean and largest FK error of motion m against the export-frame joints
- * (every joint, or only the nonly joints of only). */
-static void fk_error(const rf_motion *m, rf_vec3 (*joints)[RF_KJ_COUNT], const int *only, int nonly,
-                     double *mean, float *worst)
-{
-    rf_pose pose;
-    rf_vec3 pos[RF_MAX_JOINTS];
-    double sum = 0.0;
-    size_t n = 0;
-    *worst = 0.0f;
-    for (size_t i = 0; i < m->count; i++) {
-        rf_motion_pose(m, i, &pose);
-        rf_rig_fk(&m->rig, &pose, pos, NULL);
-        for (int k = 0; k < RF_KJ_COUNT; k++) {
-            int b = rf_rig_bone_for_joint(&m->rig, k), use = nonly == 0;
-            for (int o = 0; o < nonly; o++)
-                use |= only[o] == k;
-            if (b < 0 || !use)
-                continue;
-            float d = rf_vec3_distance(pos[b], joints[i][k]);
-            sum += (double)d;
-            *worst = fmaxf(*worst, d);
-            n++;
-        }
-    }
-    *mean = n ? sum / (double)n : 0.0;
 }
 
 /* Moves joint k of sample i of a make_take take to export-frame p. */

@@ -6,6 +6,7 @@
  * info see) gives every captured joint back under its Kinect name.
  */
 #include "test.h"
+#include "solve_fk.h"
 
 #include "reflecta/bvh.h"
 #include "reflecta/error.h"
@@ -69,30 +70,6 @@ static void make_take(rf_take *take, rf_vec3 (*joints_out)[RF_KJ_COUNT])
         rf_take_append(take, &frame);
     }
     rf_frame_dispose(&frame);
-}
-
-/* Mean and largest FK error of m's joints in `only` against joints. */
-static void fk_error(const rf_motion *m, rf_vec3 (*joints)[RF_KJ_COUNT], const int *only, int nonly,
-                     double *mean, float *worst)
-{
-    rf_pose pose;
-    rf_vec3 pos[RF_MAX_JOINTS];
-    double sum = 0.0;
-    size_t n = 0;
-    *worst = 0.0f;
-    for (size_t i = 0; i < m->count; i++) {
-        rf_motion_pose(m, i, &pose);
-        rf_rig_fk(&m->rig, &pose, pos, NULL);
-        for (int o = 0; o < nonly; o++) {
-            int b = rf_rig_bone_for_joint(&m->rig, only[o]);
-            REQUIRE(b >= 0);
-            float d = rf_vec3_distance(pos[b], joints[i][only[o]]);
-            sum += (double)d;
-            *worst = fmaxf(*worst, d);
-            n++;
-        }
-    }
-    *mean = n ? sum / (double)n : 0.0;
 }
 
 /* The shoulders move off the spine frame (the angle between a shoulder and
